@@ -9,7 +9,7 @@ import numpy as np
 from . import __version__
 from .errors import InputError
 from .io import Weights
-from .quality import report
+from .quality import report, store_and_report
 
 
 def sparsify(dense, k):
@@ -122,16 +122,18 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     t0 = time.perf_counter()
     exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
                     face_weights=fw)
-    stored = Weights(method, points, cage.vertices, faces,
-                     face_weights=None if fw is None else fw.astype(dtype))
     if sparse:
         if sparse < 1:
             raise InputError(f"--sparse {sparse}: K must be at least 1")
+        stored = Weights(method, points, cage.vertices, faces,
+                         face_weights=None if fw is None else fw.astype(dtype, copy=False))
         index, value = sparsify(vw, int(sparse))
-        stored.vertex_index, stored.vertex_value = index, value.astype(dtype)
+        stored.vertex_index, stored.vertex_value = index, value.astype(dtype, copy=False)
+        quality = report(exact, stored, inside)
     else:
-        stored.vertex_weights = vw.astype(dtype)
-    quality = report(exact, stored, inside)
+        stored_vw, stored_fw, quality = store_and_report(exact, dtype, inside)
+        stored = Weights(method, points, cage.vertices, faces, vertex_weights=stored_vw,
+                         face_weights=stored_fw)
     timings["quality_s"] = time.perf_counter() - t0
     stored.meta = {
         "package_version": __version__,

@@ -3,10 +3,19 @@
 Per point: partition of unity |sum w - 1|, linear reproduction |p'(rest cage) - p| (for GC
 this is the identity sum phi v + sum psi n = p), the minimum weight; and how many points
 lie outside the cage. Figures are relative to the cage's bounding-box diagonal.
+
+The per-point figures come from one compiled pass over the weight rows, in parallel
+blocks, so the report costs a read of the matrix and no full-size float64 copy of it;
+``store_and_report`` also writes the stored (rounded) copy in that same pass.
 """
 import numpy as np
+from numba import njit, prange
 
-from .deform import deform
+from .deform import scaled_normals
+from .numerics import JIT, block_range, n_blocks
+
+# columns of the per-point figures: the weight sum, the minimum weight, p'(rest cage)
+_SUM, _MIN, _POS = 0, 1, 2
 
 
 def cage_size(cage_vertices):
@@ -14,8 +23,149 @@ def cage_size(cage_vertices):
     return float(np.linalg.norm(np.ptp(cage_vertices, axis=0))) or 1.0
 
 
+@njit(inline="always", **JIT)
+def _row(W, i, V):
+    """Row ``i`` of ``W`` (weights of the rows of ``V``, (M, 3)): its sum, its minimum and
+    sum_j W[i, j] V[j] (three values)."""
+    s, low, x, y, z = 0.0, np.inf, 0.0, 0.0, 0.0
+    for j in range(W.shape[1]):
+        w = np.float64(W[i, j])
+        s += w
+        low = min(low, w)
+        x += w * V[j, 0]
+        y += w * V[j, 1]
+        z += w * V[j, 2]
+    return s, low, x, y, z
+
+
+@njit(inline="always", **JIT)
+def _put_row(W, FW, i, V, NRM, out):
+    """``out[i]`` = the figures of vertex weights ``W[i]`` and face weights ``FW[i]``; the
+    face terms add to p' only."""
+    s, low, x, y, z = _row(W, i, V)
+    _, _, fx, fy, fz = _row(FW, i, NRM)
+    out[i, _SUM], out[i, _MIN] = s, low
+    out[i, _POS], out[i, _POS + 1], out[i, _POS + 2] = x + fx, y + fy, z + fz
+
+
+@njit(parallel=True, **JIT)
+def _dense_figures(W, FW, V, NRM, blocks, out):
+    """Per row ``i``: out[i] = (sum_j W[i, j], min_j W[i, j], sum_j W[i, j] V[j] +
+    sum_k FW[i, k] NRM[k]). ``V``, ``NRM`` : (M, 3), (F, 3); ``FW`` may have 0 columns."""
+    n = W.shape[0]
+    for blk in prange(blocks):
+        lo, hi = block_range(blk, blocks, n)
+        for i in range(lo, hi):
+            _put_row(W, FW, i, V, NRM, out)
+
+
+@njit(parallel=True, **JIT)
+def _rounded_figures(W, FW, V, NRM, S, SF, blocks, out, out_stored):
+    """``_dense_figures`` of ``W`` (into ``out``) and of ``W`` rounded to the dtype of ``S``
+    (into ``out_stored``), writing the rounded copies ``S`` of ``W`` and ``SF`` of ``FW``.
+    The row is read again from cache, not from memory."""
+    n = W.shape[0]
+    for blk in prange(blocks):
+        lo, hi = block_range(blk, blocks, n)
+        for i in range(lo, hi):
+            S[i, :] = W[i, :]
+            SF[i, :] = FW[i, :]
+            _put_row(W, FW, i, V, NRM, out)
+            _put_row(S, SF, i, V, NRM, out_stored)
+
+
+@njit(parallel=True, **JIT)
+def _sparse_figures(index, value, FW, V, NRM, blocks, out):
+    """``_dense_figures`` of the sparse rows: ``value[i, k]`` on cage vertex ``index[i, k]``."""
+    n = index.shape[0]
+    for blk in prange(blocks):
+        lo, hi = block_range(blk, blocks, n)
+        for i in range(lo, hi):
+            s, low, x, y, z = 0.0, np.inf, 0.0, 0.0, 0.0
+            for k in range(index.shape[1]):
+                w = np.float64(value[i, k])
+                j = index[i, k]
+                s += w
+                low = min(low, w)
+                x += w * V[j, 0]
+                y += w * V[j, 1]
+                z += w * V[j, 2]
+            _, _, fx, fy, fz = _row(FW, i, NRM)
+            out[i, _SUM], out[i, _MIN] = s, low
+            out[i, _POS], out[i, _POS + 1], out[i, _POS + 2] = x + fx, y + fy, z + fz
+
+
+def _as_3d(a):
+    """(K, 2|3) float64 as (K, 3), a zero third column in 2D, so one kernel serves both."""
+    a = np.asarray(a, dtype=np.float64)
+    if a.shape[1] == 3:
+        return np.ascontiguousarray(a)
+    return np.column_stack([a, np.zeros(len(a))])
+
+
+def _rest_normals(w):
+    """(F, 3) rest-cage s_j n_j of a Green file, (0, 3) for the others."""
+    if w.face_weights is None:
+        return np.zeros((0, 3))
+    return _as_3d(scaled_normals(w.cage_vertices, w.cage_vertices, w.cage_faces))
+
+
+def _face_weights(w):
+    return w.face_weights if w.face_weights is not None else np.zeros((w.n_points, 0))
+
+
+def point_figures(w):
+    """Per-point figures of one set of weights, one pass over its rows.
+
+    Parameters
+    ----------
+    w : precompute.io.Weights, dense or sparse, any float dtype
+
+    Returns
+    -------
+    (N, 5) float64: the weight sum, the minimum weight, and p'(rest cage) (x, y, z; z = 0
+    in 2D)
+    """
+    V = _as_3d(w.cage_vertices)
+    out = np.empty((w.n_points, 5))
+    if w.sparse:
+        _sparse_figures(w.vertex_index, w.vertex_value, _face_weights(w), V, _rest_normals(w),
+                        n_blocks(w.n_points), out)
+    else:
+        _dense_figures(w.vertex_weights, _face_weights(w), V, _rest_normals(w),
+                       n_blocks(w.n_points), out)
+    return out
+
+
+def summarise(figures, points, cage_vertices, mask=None):
+    """The report's figures of the points in ``mask`` (all when None).
+
+    Parameters
+    ----------
+    figures : (N, 5) float64 from ``point_figures``
+    points : (N, dim) float64
+    cage_vertices : (M, dim) float64
+    mask : (N,) bool, optional
+
+    Returns
+    -------
+    dict, JSON-serialisable
+    """
+    if mask is not None:
+        mask = np.asarray(mask, bool)
+        figures, points = figures[mask], points[mask]
+    dim = points.shape[1]
+    reproduction = np.linalg.norm(figures[:, _POS:_POS + dim] - points, axis=1)
+    reproduction /= cage_size(cage_vertices)
+    return {
+        "partition_of_unity": _stats(np.abs(figures[:, _SUM] - 1.0)),
+        "reproduction_rel": _stats(reproduction),
+        "min_weight": float(figures[:, _MIN].min()) if len(figures) else 0.0,
+        "points": int(len(figures)),
+    }
+
+
 def _stats(values):
-    values = np.asarray(values, dtype=np.float64)
     if values.size == 0:
         return {"max": 0.0, "mean": 0.0}
     return {"max": float(values.max()), "mean": float(values.mean())}
@@ -34,21 +184,21 @@ def weight_quality(w, inside=None):
     -------
     dict, JSON-serialisable
     """
-    if w.sparse:
-        total = w.vertex_value.astype(np.float64).sum(axis=1)
-        min_weight = w.vertex_value.min(axis=1)
-    else:
-        total = w.vertex_weights.astype(np.float64).sum(axis=1)
-        min_weight = w.vertex_weights.min(axis=1)
-    reproduction = np.linalg.norm(deform(w, w.cage_vertices) - w.points, axis=1)
-    reproduction /= cage_size(w.cage_vertices)
-    mask = np.ones(w.n_points, bool) if inside is None else np.asarray(inside, bool)
-    return {
-        "partition_of_unity": _stats(np.abs(total - 1.0)[mask]),
-        "reproduction_rel": _stats(reproduction[mask]),
-        "min_weight": float(min_weight[mask].min()) if mask.any() else 0.0,
-        "points": int(mask.sum()),
+    return summarise(point_figures(w), w.points, w.cage_vertices, inside)
+
+
+def _assemble(exact, stored, points, cage_vertices, inside):
+    inside = np.asarray(inside, bool)
+    outside = int((~inside).sum())
+    out = {
+        "points_outside": outside,
+        "exact": summarise(exact, points, cage_vertices, inside),
+        "stored": summarise(stored, points, cage_vertices, inside),
     }
+    if outside:
+        out["outside_points"] = summarise(exact, points, cage_vertices, ~inside)
+        out["first_outside"] = [int(i) for i in np.flatnonzero(~inside)[:5]]
+    return out
 
 
 def report(w_exact, w_stored, inside):
@@ -60,16 +210,39 @@ def report(w_exact, w_stored, inside):
     w_stored : Weights, as written (float32 and/or sparse)
     inside : (N,) bool
     """
-    outside = int((~inside).sum())
-    out = {
-        "points_outside": outside,
-        "exact": weight_quality(w_exact, inside),
-        "stored": weight_quality(w_stored, inside),
-    }
-    if outside:
-        out["outside_points"] = weight_quality(w_exact, ~inside)
-        out["first_outside"] = [int(i) for i in np.flatnonzero(~inside)[:5]]
-    return out
+    exact = point_figures(w_exact)
+    stored = exact if w_stored is w_exact else point_figures(w_stored)
+    return _assemble(exact, stored, w_exact.points, w_exact.cage_vertices, inside)
+
+
+def store_and_report(w_exact, dtype, inside):
+    """Round dense weights to their storage dtype and report on both, in one pass.
+
+    Parameters
+    ----------
+    w_exact : Weights, float64 dense, as computed
+    dtype : numpy float dtype of the stored copy
+    inside : (N,) bool
+
+    Returns
+    -------
+    vertex_weights : (N, M) ``dtype``; ``w_exact.vertex_weights`` itself when already so
+    face_weights : (N, F) ``dtype`` or None
+    report : dict, equal to ``report(w_exact, stored, inside)``
+    """
+    dtype = np.dtype(dtype)
+    vw, fw = w_exact.vertex_weights, w_exact.face_weights
+    if vw.dtype == dtype and (fw is None or fw.dtype == dtype):
+        return vw, fw, report(w_exact, w_exact, inside)
+    fw_in = _face_weights(w_exact)
+    stored_vw = np.empty(vw.shape, dtype)
+    stored_fw = np.empty(fw_in.shape, dtype)
+    exact = np.empty((w_exact.n_points, 5))
+    stored = np.empty_like(exact)
+    _rounded_figures(vw, fw_in, _as_3d(w_exact.cage_vertices), _rest_normals(w_exact),
+                     stored_vw, stored_fw, n_blocks(w_exact.n_points), exact, stored)
+    q = _assemble(exact, stored, w_exact.points, w_exact.cage_vertices, inside)
+    return stored_vw, (None if fw is None else stored_fw), q
 
 
 def format_report(q):
