@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 from precompute import io  # noqa: E402
 from precompute.bind import bind  # noqa: E402
 from viewer import context  # noqa: E402
-from viewer.app import Scene  # noqa: E402
+from viewer.scene import Scene  # noqa: E402
 from viewer.cli import parse_size  # noqa: E402
 from viewer.window import ViewerWindow  # noqa: E402
 

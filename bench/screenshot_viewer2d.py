@@ -24,9 +24,8 @@ sys.path.insert(0, str(ROOT))  # ahead of bench/, whose precompute.py would shad
 from precompute import io  # noqa: E402
 from precompute.bind import bind  # noqa: E402
 from precompute.cli import load_points  # noqa: E402
-from viewer.app import method_labels  # noqa: E402
-from viewer.app2d import ImageScene  # noqa: E402
 from viewer.cli import parse_size  # noqa: E402
+from viewer.scene import ImageScene, method_labels  # noqa: E402
 from viewer.window import ViewerWindow  # noqa: E402
 
 from screenshot_viewer import gl_facts, print_rows, time_methods, write_picture  # noqa: E402

@@ -234,21 +234,47 @@ def click(win, at, mods=0, button=None):
 
 
 @contextlib.contextmanager
-def open_window(model, weights, size, out_dir):
-    """A hidden window on ``model`` and the ``weights`` files, closed on exit; files go to
-    ``out_dir``. Asserts that no GL error is left when the block ends without one."""
-    from viewer.app import Options, load_scene
-    from viewer.window import ViewerWindow
+def open_window(model, weights, size, out_dir, ctx=None):
+    """A window on ``model`` and the ``weights`` files, closed on exit; files go to
+    ``out_dir``. With ``ctx`` (the headless context) the headless twin on it, else a
+    hidden glfw window (the ``display`` fixture must be up). Asserts that no GL error is
+    left when the block ends without one."""
+    from viewer.app import Options
+    from viewer.scene import load_scene
+    from viewer.window import HeadlessWindow, ViewerWindow
 
     scene = load_scene(model, weights)
-    with egl_set_aside():
-        win = ViewerWindow(scene, size=size, visible=False, options=Options(out_dir=out_dir),
-                           clock=FakeClock())
+    options = dict(options=Options(out_dir=out_dir), clock=FakeClock())
+    if ctx is not None:
+        win = HeadlessWindow(scene, ctx, size=size, **options)
         try:
             yield win
             assert win.ctx.error == "GL_NO_ERROR"
         finally:
             win.close()
+        return
+    with egl_set_aside():
+        win = ViewerWindow(scene, size=size, visible=False, **options)
+        try:
+            yield win
+            assert win.ctx.error == "GL_NO_ERROR"
+        finally:
+            win.close()
+
+
+def window_context(request):
+    """The ``ctx`` of ``open_window`` for a window fixture: the session's EGL context (the
+    headless twin) unless the test parametrizes the fixture indirectly with "glfw" (a
+    hidden window under the X display)."""
+    if getattr(request, "param", "headless") == "headless":
+        return request.getfixturevalue("gl_ctx")
+    request.getfixturevalue("display")
+    return None
+
+
+BOTH_WINDOWS = pytest.mark.parametrize("window", ["headless", "glfw"], indirect=True)
+"""Run a window test on the headless twin and on a real window under Xvfb."""
+GLFW_WINDOW = pytest.mark.parametrize("window", ["glfw"], indirect=True)
 
 
 def run_view_once(view_args, ctrl_keys=()):

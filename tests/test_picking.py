@@ -3,7 +3,8 @@ import numpy as np
 
 from viewer.camera import Camera, frame
 from viewer.navigate import ZOOM_STEP, Navigator
-from viewer.picking import Viewport, in_box, pick_nearest, visible_mask
+from viewer.picking import in_box, pick_nearest, visible_mask
+from viewer.viewport import Viewport
 
 SIZE = (200, 100)
 

@@ -13,7 +13,8 @@ from viewer import colormap
 from viewer.camera import Camera, frame, parse_camera
 from viewer.cli import main
 from viewer.deformer import Deformer
-from viewer.render import BACKGROUND, CageOverlay, Offscreen, Renderer, StaticSurface, ValueField
+from viewer.render import SAMPLES, CageOverlay, Renderer, StaticSurface, ValueField
+from viewer.target import BACKGROUND, RenderTarget
 
 SIZE = (256, 256)
 
@@ -84,7 +85,7 @@ def twist(cage_vertices, amount=0.5):
 
 @pytest.fixture(scope="module")
 def renderer(gl_ctx):
-    with Renderer(gl_ctx) as r, Offscreen(gl_ctx, SIZE) as target:
+    with Renderer(gl_ctx) as r, RenderTarget(gl_ctx, SIZE, SAMPLES) as target:
         yield r, target
 
 
@@ -119,10 +120,10 @@ def test_shader_render_matches_cpu_render(gl_ctx, renderer, bar, case):
     camera = frame(V, target.aspect)
     with Deformer(gl_ctx, w, F, path="shader") as d:
         d.set_cage(moved)
-        gpu_image = target.render(draw, d, camera)
+        gpu_image = draw.render(target, d, camera)
     deformed = cpu.deform(w, moved)
     with StaticSurface(gl_ctx, deformed, F) as mesh:
-        cpu_image = target.render(draw, mesh, camera)
+        cpu_image = draw.render(target, mesh, camera)
     assert (image_difference(cpu_image, np.full_like(cpu_image, 255)) > 0).mean() > 0.05
     assert_images_match(gpu_image, cpu_image, name=case)
 
@@ -135,9 +136,9 @@ def test_moving_one_end_changes_only_that_end(gl_ctx, renderer, bar, path):
     camera = frame(V, target.aspect)
     moved = bend_top(w)
     with Deformer(gl_ctx, w, F, path=path) as d:
-        rest = target.render(draw, d, camera)
+        rest = draw.render(target, d, camera)
         d.set_cage(moved)
-        bent = target.render(draw, d, camera)
+        bent = draw.render(target, d, camera)
         deformed = d.positions()
     # vertices whose position or normal can change: those on a triangle reaching above the
     # middle layer; every triangle through one of them may shade differently
@@ -167,7 +168,7 @@ def test_image_is_read_back_top_row_first(gl_ctx, renderer):
     triangle = np.array([[-0.5, 0.2, 0.0], [0.5, 0.2, 0.0], [0.0, 0.8, 0.0]])
     camera = Camera(eye=[0, 0, 3], target=[0, 0, 0])
     with StaticSurface(gl_ctx, triangle, np.array([[0, 1, 2]])) as mesh:
-        image = target.render(draw, mesh, camera)
+        image = draw.render(target, mesh, camera)
     assert image.shape == (SIZE[1], SIZE[0], 4) and image.dtype == np.uint8
     drawn = image_difference(image, np.full_like(image, 255)) > 0
     top, bottom = drawn[:SIZE[1] // 2], drawn[SIZE[1] // 2:]
@@ -183,7 +184,7 @@ def test_negative_values_are_coloured_apart(gl_ctx, renderer, bar):
                                                        [0.2, 1.0]))
     camera = frame(V, target.aspect)
     with Deformer(gl_ctx, w, F) as d, ValueField(gl_ctx, values) as field:
-        image = target.render(draw, d, camera, field=field).astype(float)
+        image = draw.render(target, d, camera, field=field).astype(float)
     red = (image[..., 0] > 1.5 * image[..., 1]) & (image[..., 0] > 1.5 * image[..., 2])
     surface = image_difference(image.astype(np.uint8),
                                np.full(image.shape, 255, np.uint8)) > 0
@@ -201,10 +202,10 @@ def test_cage_overlay_is_drawn_and_follows_the_cage(gl_ctx, renderer, bar):
     camera = frame(w.cage_vertices, target.aspect)
     with Deformer(gl_ctx, w, F) as d, CageOverlay(gl_ctx, w.cage_vertices,
                                                   w.cage_faces) as cage:
-        plain = target.render(draw, d, camera)
-        with_cage = target.render(draw, d, camera, cage=cage)
+        plain = draw.render(target, d, camera)
+        with_cage = draw.render(target, d, camera, cage=cage)
         cage.set_vertices(bend_top(w))
-        moved = target.render(draw, d, camera, cage=cage)
+        moved = draw.render(target, d, camera, cage=cage)
     orange = (with_cage[..., 0].astype(int) - with_cage[..., 2] > 80)
     assert orange.sum() > 200 and not (image_difference(plain, with_cage) > 0)[~orange].all()
     assert (image_difference(with_cage, moved) > 0).sum() > 100
@@ -213,7 +214,9 @@ def test_cage_overlay_is_drawn_and_follows_the_cage(gl_ctx, renderer, bar):
 @pytest.mark.gl
 def test_every_gpu_object_releases_twice(gl_ctx, bar):
     V, F, w, _ = bar
-    objects = [Renderer(gl_ctx), Offscreen(gl_ctx, (8, 8)), Offscreen(gl_ctx, (8, 8), 0),
+    objects = [Renderer(gl_ctx), RenderTarget(gl_ctx, (8, 8), SAMPLES),
+               RenderTarget(gl_ctx, (8, 8)), RenderTarget(gl_ctx, (8, 8), depth="texture"),
+               RenderTarget(gl_ctx, (8, 8), depth=None),
                StaticSurface(gl_ctx, V, F), CageOverlay(gl_ctx, w.cage_vertices, w.cage_faces),
                ValueField(gl_ctx, V[:, 0]), Deformer(gl_ctx, w, F)]
     for obj in reversed(objects):
@@ -313,7 +316,7 @@ def test_cli_rest_render_matches_the_renderer(gl_ctx, renderer, tmp_path, bar_fi
     model, weights, bent = bar_files
     V, F, w, _ = bar
     with StaticSurface(gl_ctx, cpu.deform(w, bend_top(w)), F) as mesh:
-        expected = target.render(draw, mesh, frame(V, target.aspect))
+        expected = draw.render(target, mesh, frame(V, target.aspect))
     # the command makes and releases a context of its own: gl_ctx is not current after it
     out = tmp_path / "bent.png"
     code, _, err = _run(capsys, "render", model, weights, "--cage", bent, "-o", out,

@@ -1,20 +1,20 @@
-"""viewer.window and viewer.app: the glfw window, driven by synthetic events.
+"""viewer.window, viewer.app and viewer.stage3d: the window, driven by synthetic events.
 
-The window needs an X display: the tests use $DISPLAY, or start Xvfb (Debian's ``xvfb``)
-for the session, or skip saying why (the ``display`` fixture of conftest). Under Xvfb the
-context is Mesa's llvmpipe on GLX.
+Most tests drive the headless twin (``viewer.window.HeadlessWindow``) on the session's EGL
+context; those marked BOTH_WINDOWS run on a real hidden glfw window too, which needs an X
+display: $DISPLAY, or Xvfb (Debian's ``xvfb``) started for the session (the ``display``
+fixture of conftest). Under Xvfb the context is Mesa's llvmpipe on GLX.
 """
 import os
 import subprocess
 import sys
-import time
 
 import glfw
 import numpy as np
 import pytest
 
-from conftest import (ROOT, click, drag, open_window, pair_paths, press, run_view_once,
-                      type_keys)
+from conftest import (BOTH_WINDOWS, GLFW_WINDOW, ROOT, click, drag, open_window, pair_paths,
+                      press, run_view_once, type_keys, window_context)
 from imagecompare import assert_images_match
 from precompute import io
 from precompute.bind import bind
@@ -48,9 +48,11 @@ def bar_files(tmp_path_factory):
 
 
 @pytest.fixture
-def window(display, bar_files, tmp_path):
-    """A fresh 320x240 hidden window on the bar with three methods; files go to tmp_path."""
-    with open_window(bar_files["model"], bar_files["weights"], SIZE, tmp_path) as win:
+def window(request, bar_files, tmp_path):
+    """A fresh 320x240 window on the bar with three methods; files go to tmp_path: the
+    headless twin, or a hidden glfw window where a test parametrizes it with "glfw"."""
+    ctx = window_context(request)
+    with open_window(bar_files["model"], bar_files["weights"], SIZE, tmp_path, ctx) as win:
         yield win
 
 
@@ -105,6 +107,7 @@ def occluded(points, faces, eye, targets):
 # the window shows what the headless renderer writes
 
 
+@BOTH_WINDOWS
 def test_window_image_matches_headless_render(window, bar_files, tmp_path):
     app = window.app
     bent = app.scene.rest.copy()
@@ -133,6 +136,7 @@ def test_window_image_matches_headless_render(window, bar_files, tmp_path):
 # editing through the handlers
 
 
+@BOTH_WINDOWS
 def test_pick_and_drag_moves_vertex_and_model_by_its_weights(window):
     app = window.app
     press(window, glfw.KEY_2)  # harmonic: weights that vanish far from a vertex
@@ -318,6 +322,7 @@ def test_deformation_runs_only_when_the_cage_changes(window):
 # camera
 
 
+@BOTH_WINDOWS
 def test_orbit_pan_zoom_frame_and_resize(window):
     app = window.app
     cam = app.camera
@@ -340,10 +345,7 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     press(window, glfw.KEY_MINUS)
     assert np.isfinite(app.camera.eye).all()
 
-    glfw.set_window_size(window.handle, 400, 300)
-    deadline = time.monotonic() + 5
-    while app.size != (400, 300) and time.monotonic() < deadline:
-        glfw.poll_events()
+    window.resize(400, 300)
     assert app.size == window.framebuffer_size == (400, 300)
     image = window.screenshot()
     assert image.shape == (300, 400, 4)
@@ -351,6 +353,7 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     assert app.pick(projected(window, app.editor.cage[j:j + 1])[0]).index == j
 
 
+@GLFW_WINDOW
 def test_cursor_positions_are_scaled_to_framebuffer_pixels(window, monkeypatch):
     from viewer.window import ViewerWindow
 
@@ -498,7 +501,7 @@ def test_keyframes_play_save_load_and_export(window, tmp_path):
 
 
 def test_weights_of_another_model_or_cage_are_refused(bar_files, tmp_path):
-    from viewer.app import load_scene
+    from viewer.scene import load_scene
 
     model, weights = bar_files["model"], bar_files["weights"]
     w = io.load_weights(weights[0])
@@ -531,3 +534,14 @@ def test_view_command_opens_and_quits(bar_files, tmp_path):
     done = run_view_once([bar_files["model"], bar_files["weights"][0], "--size", "200x150",
                           "--out-dir", tmp_path])
     assert done.returncode == 0, done.stderr
+
+
+def test_the_help_lists_the_action_table(window):
+    from viewer.hud import help_lines
+
+    app = window.app
+    lines = help_lines(app)
+    shown = app.actions.shown()
+    assert {"save", "xray", "influence", "export"} <= {a.name for a in shown}
+    for action in shown:
+        assert f"{action.key_text}\t{action.label}" in lines

@@ -1,19 +1,19 @@
-"""viewer.app2d and viewer.view2d: the window's 2D image mode, driven by synthetic events.
+"""viewer.stage2d and viewer.view2d: the window's 2D image mode, driven by synthetic events.
 
 The demo checker (256 px) and its polygon, bound with MVC and GC on a 32-cell grid. The
-window needs an X display (the ``display`` fixture of conftest: $DISPLAY or a private
-Xvfb, else a skip).
+tests drive the headless twin; those marked BOTH_WINDOWS also a real hidden window under
+an X display (the ``display`` fixture of conftest: $DISPLAY or a private Xvfb).
 """
 import os
 import subprocess
 import sys
-import time
 
 import glfw
 import numpy as np
 import pytest
 
-from conftest import ROOT, click, drag, open_window, press, run_view_once, type_keys
+from conftest import (BOTH_WINDOWS, ROOT, click, drag, open_window, press, run_view_once,
+                      type_keys, window_context)
 from imagecompare import assert_images_match
 from precompute import grid2d, io
 from precompute.bind import bind
@@ -53,9 +53,11 @@ def image_files(tmp_path_factory):
 
 
 @pytest.fixture
-def window(display, image_files, tmp_path):
-    """A fresh hidden window on the checker with MVC and GC; files go to tmp_path."""
-    with open_window(image_files["image"], image_files["weights"], SIZE, tmp_path) as win:
+def window(request, image_files, tmp_path):
+    """A fresh window on the checker with MVC and GC; files go to tmp_path: the headless
+    twin, or a hidden glfw window where a test parametrizes it with "glfw"."""
+    ctx = window_context(request)
+    with open_window(image_files["image"], image_files["weights"], SIZE, tmp_path, ctx) as win:
         yield win
 
 
@@ -75,8 +77,9 @@ def check_grid(app, polygon):
 # the window shows what the headless renderer writes
 
 
+@BOTH_WINDOWS
 def test_window_image_matches_headless_render(window, image_files, tmp_path):
-    from viewer.app2d import BACKGROUND_RGB, CANVAS_RGB
+    from viewer.stage2d import BACKGROUND_RGB, CANVAS_RGB
 
     app = window.app
     bent = io.load_polygon(image_files["bent"])
@@ -116,6 +119,7 @@ def test_window_image_matches_headless_render(window, image_files, tmp_path):
 # editing through the handlers
 
 
+@BOTH_WINDOWS
 def test_pick_and_drag_moves_vertex_and_grid(window):
     app = window.app
     rest = app.scene.rest.copy()
@@ -272,6 +276,7 @@ def test_switching_methods_deforms_by_each_reference(window, image_files):
 # the view
 
 
+@BOTH_WINDOWS
 def test_pan_zoom_fit_and_one_to_one(window):
     app = window.app
     view = app.navigator
@@ -314,10 +319,7 @@ def test_pan_zoom_fit_and_one_to_one(window):
     pixel = projected(window, far[3:4])[0]
     assert 0 <= pixel[0] <= SIZE[0] and app.pick(pixel).index == 3
 
-    glfw.set_window_size(window.handle, 360, 300)
-    deadline = time.monotonic() + 5
-    while app.size != (360, 300) and time.monotonic() < deadline:
-        glfw.poll_events()
+    window.resize(360, 300)
     assert app.size == (360, 300) and window.screenshot().shape == (300, 360, 4)
 
 
@@ -370,8 +372,7 @@ def test_save_writes_the_polygon_and_the_cpu_warp(window, image_files, tmp_path)
 
 
 def test_image_scenes_refuse_weights_that_do_not_fit(image_files, tmp_path):
-    from viewer.app import load_scene
-    from viewer.app2d import ImageScene
+    from viewer.scene import ImageScene, load_scene
 
     image, weights = image_files["image"], image_files["weights"]
     scene = load_scene(image, weights)

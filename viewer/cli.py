@@ -193,7 +193,8 @@ def cmd_render(args):
     from . import colormap, context
     from .camera import frame, parse_camera
     from .deformer import MEMORY_LIMIT, Deformer
-    from .render import CageOverlay, Offscreen, Renderer, ValueField
+    from .render import CageOverlay, Renderer, ValueField
+    from .target import RenderTarget
 
     out = Path(args.output)
     if out.suffix.lower() != ".png":
@@ -243,7 +244,7 @@ def cmd_render(args):
         deformer.update()
         renderer = Renderer(ctx)
         objects.append(renderer)
-        target = Offscreen(ctx, size, samples=args.samples)
+        target = RenderTarget(ctx, size, samples=args.samples)
         objects.append(target)
         overlay = field = None
         if args.show_cage:
@@ -253,7 +254,7 @@ def cmd_render(args):
             field = ValueField(ctx, values)
             objects.append(field)
         start = time.perf_counter()
-        image = target.render(renderer, deformer, camera, field=field, cage=overlay)
+        image = renderer.render(target, deformer, camera, field=field, cage=overlay)
         render_s = time.perf_counter() - start
         io.save_image(out, image)
         if args.verbose:
@@ -329,7 +330,8 @@ def render_image(args, w, out, memory):
 def cmd_view(args):
     from precompute import io
 
-    from .app import Options, load_scene
+    from .app import Options
+    from .scene import load_scene
     from .camera import parse_camera
     from .deformer import MEMORY_LIMIT
     from .window import ViewerWindow

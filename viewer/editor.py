@@ -9,7 +9,7 @@ screen-related goes through a *view frame*, an object with
 - ``view_axis() -> (dim,) or None``: the unit vector from the scene towards the viewer
   (3D), or None where rotations are in the image plane (2D).
 
-``viewer.picking.Viewport`` is the 3D one.
+``viewer.viewport.Viewport`` is the 3D one.
 
 Transforms work as in Blender: ``begin("grab" | "rotate" | "scale", cursor, frame)``, then
 ``update(cursor, frame)`` as the mouse moves; ``set_axis(0 | 1 | 2)`` locks an axis, typed
@@ -34,7 +34,7 @@ class EditError(Exception):
 
 @dataclass
 class ViewOptions:
-    """What is drawn. All toggles, flipped by the keys of the controls table."""
+    """What is drawn. All toggles, flipped by the actions of ``viewer.actions``."""
 
     show_cage: bool = True
     cage_edges: bool = True

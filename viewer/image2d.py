@@ -23,6 +23,7 @@ from precompute.warp import grid_layout
 
 from . import context, shaders, textures
 from .deformer import MEMORY_LIMIT, Deformer
+from .target import RenderTarget
 from .textures import CapacityError, Layout
 
 TRIANGLE_CHUNK = 1 << 16
@@ -241,25 +242,9 @@ class ImageWarp(context.GPUObjects):
         -------
         (H, W, 4) uint8, top row first
         """
-        width, height = self.image_size if size is None else (int(v) for v in size)
-        limit = context.limits(self.ctx)["max_texture_size"]
-        if not (1 <= width <= limit and 1 <= height <= limit):
-            raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
+        size = self.image_size if size is None else size
         fill = np.zeros(4) if background is None else np.asarray(background, np.float64)
         if fill.shape != (4,) or not ((fill >= 0) & (fill <= 255)).all():
             raise ValueError(f"background must be 4 values 0..255, got {background!r}")
-        ctx = self.ctx
-        color = ctx.renderbuffer((width, height), 4)
-        fbo = ctx.framebuffer(color_attachments=[color])
-        previous = ctx.fbo
-        try:
-            fbo.use()
-            fbo.clear(*(fill / 255.0))
-            self.draw((width, height))
-            data = fbo.read(components=4, alignment=1)
-        finally:
-            context.use_framebuffer(ctx, previous)
-            fbo.release()
-            color.release()
-        image = np.frombuffer(data, np.uint8).reshape(height, width, 4)
-        return np.ascontiguousarray(image[::-1])
+        with RenderTarget(self.ctx, size, depth=None) as target:
+            return target.render(lambda: self.draw(target.size), clear=tuple(fill / 255.0))

@@ -1,4 +1,4 @@
-"""Text and rectangles drawn over the 3D view: status lines, key help, the box of a box select.
+"""Text and rectangles drawn over the view: status lines, key help, the box of a box select.
 
 Text is rasterised with Pillow's built-in font (``ImageFont.load_default``, FreeType's
 scalable version where Pillow has FreeType) into one RGBA texture per panel, redrawn only
@@ -78,6 +78,7 @@ class Overlay:
     """
 
     def __init__(self, ctx, scale=1.0):
+        self.scale = float(scale)
         self.ctx = ctx
         self.font = load_font(max(8, int(round(FONT_PIXELS * scale))))
         self.margin = int(round(MARGIN * scale))

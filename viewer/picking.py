@@ -2,9 +2,9 @@
 
 Pixel coordinates here are framebuffer pixels, x right and y down, with pixel ``(i, j)``
 covering ``[i, i + 1) x [j, j + 1)``; a window with a high-DPI framebuffer converts its
-cursor positions to these first (``viewer.window``). ``Viewport`` is the view frame the
-editor needs (see ``viewer.editor``); ``DepthProbe`` reads back the model's depth so
-vertices behind the model can be told from those in front.
+cursor positions to these first (``viewer.window``). The 3D view frame is
+``viewer.viewport.Viewport``; the depth image that tells vertices behind the model from
+those in front is read back from a ``viewer.target.RenderTarget``.
 """
 from dataclasses import dataclass
 
@@ -16,66 +16,6 @@ picked."""
 DEPTH_TOLERANCE = 1e-3
 """A vertex counts as in front of the model when its eye depth exceeds the model's by at
 most this fraction (the depth buffer's own precision)."""
-
-
-class Viewport:
-    """A camera seen through a framebuffer of ``size = (width, height)`` pixels.
-
-    Parameters
-    ----------
-    camera : viewer.camera.Camera
-    size : (int, int)
-    """
-
-    def __init__(self, camera, size):
-        self.camera = camera
-        self.size = (int(size[0]), int(size[1]))
-        self.view = camera.view_matrix()
-        self.projection = camera.projection_matrix(self.size[0] / self.size[1])
-
-    def project(self, points):
-        """(N, 3) world points -> (N, 2) pixels (x right, y down)."""
-        return self.project_depth(points)[0]
-
-    def project_depth(self, points):
-        """Pixels, window depth in [0, 1] (as the depth buffer holds it) and eye depth.
-
-        Returns
-        -------
-        pixels : (N, 2) float64
-        depth : (N,) float64
-        eye_depth : (N,) float64, distance along the viewing direction (> 0 in front)
-        """
-        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        eye = np.c_[points, np.ones(len(points))] @ self.view.T
-        clip = eye @ self.projection.T
-        w = np.where(np.abs(clip[:, 3]) > 1e-300, clip[:, 3], 1e-300)
-        ndc = clip[:, :3] / w[:, None]
-        pixels = np.c_[(ndc[:, 0] + 1.0) / 2.0 * self.size[0],
-                       (1.0 - ndc[:, 1]) / 2.0 * self.size[1]]
-        return pixels, (ndc[:, 2] + 1.0) / 2.0, -eye[:, 2]
-
-    def eye_depth_from_buffer(self, depth):
-        """Window depth values (the depth buffer's) -> eye depth."""
-        ndc = 2.0 * np.asarray(depth, dtype=np.float64) - 1.0
-        a, b = self.projection[2, 2], self.projection[2, 3]
-        return b / (ndc + a)
-
-    def world_per_pixel(self, at):
-        """World length of one pixel in the view plane through point ``at`` (3,)."""
-        _, _, eye_depth = self.project_depth(np.asarray(at)[None])
-        half = np.radians(self.camera.fov) / 2.0
-        return 2.0 * float(eye_depth[0]) * np.tan(half) / self.size[1]
-
-    def view_delta(self, pixel_delta, at):
-        """(3,) world displacement moving ``at`` by ``pixel_delta`` (dx right, dy down)."""
-        dx, dy = (float(v) for v in pixel_delta)
-        right, up = self.view[0, :3], self.view[1, :3]
-        return (dx * right - dy * up) * self.world_per_pixel(at)
-
-    def view_axis(self):
-        """(3,) unit vector from the target towards the eye."""
-        return self.view[2, :3].copy()
 
 
 @dataclass
@@ -143,7 +83,7 @@ def visible_mask(viewport, points, depth_image, tolerance=DEPTH_TOLERANCE):
 
     Parameters
     ----------
-    viewport : Viewport
+    viewport : viewer.viewport.Viewport
     points : (M, 3) float
     depth_image : (H, W) float32 window depth of the model, top row first (1 = nothing)
     tolerance : float, relative eye-depth slack
@@ -165,40 +105,3 @@ def visible_mask(viewport, points, depth_image, tolerance=DEPTH_TOLERANCE):
     model_eye = viewport.eye_depth_from_buffer(np.minimum(model, 1.0 - 1e-7))
     visible[idx] = empty | (eye_depth[idx] <= model_eye * (1.0 + tolerance))
     return visible
-
-
-class DepthProbe:
-    """The model's depth buffer as seen by a camera, read back for occlusion tests.
-
-    Parameters
-    ----------
-    ctx : moderngl.Context
-    size : (int, int) framebuffer pixels
-    """
-
-    def __init__(self, ctx, size):
-        self.ctx = ctx
-        self.size = (int(size[0]), int(size[1]))
-        self._color = ctx.renderbuffer(self.size, 4)
-        self._depth = ctx.depth_texture(self.size)
-        self.fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=self._depth)
-
-    def read(self, renderer, surface, camera):
-        """(H, W) float32 window depth of ``surface``, top row first (1 where empty)."""
-        from . import context
-
-        previous = self.ctx.fbo
-        self.fbo.use()
-        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        renderer.draw(surface, camera, self.size[0] / self.size[1])
-        data = self._depth.read(alignment=1)
-        context.use_framebuffer(self.ctx, previous)
-        image = np.frombuffer(data, np.float32).reshape(self.size[1], self.size[0])
-        return np.ascontiguousarray(image[::-1])
-
-    def release(self):
-        from . import context
-
-        context.unbind(self.ctx, [self.fbo])
-        for obj in (self.fbo, self._depth, self._color):
-            obj.release()

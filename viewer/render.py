@@ -4,19 +4,18 @@ A *surface* is anything with the three buffers the shading pass reads, one verte
 point: ``position_buffer`` (vec4), ``normal_buffer`` (vec3) and ``index_buffer`` (int32
 triangle corners), plus ``n_faces``. ``viewer.deformer.Deformer`` is one (deformed on the
 GPU); ``StaticSurface`` is another (geometry given by the CPU). ``Renderer.draw`` draws
-into whatever framebuffer is bound, so a window uses it as is; ``Offscreen`` is the
-headless target that reads the image back, top row first.
+into whatever framebuffer is bound, so a window uses it as is; ``Renderer.render`` draws
+into a ``viewer.target.RenderTarget`` and reads the image back, top row first.
 """
 import numpy as np
 
 from precompute.deform import vertex_normals
-from precompute.errors import InputError
 
 from . import colormap, context, shaders
 from .camera import gl_bytes
+from .vertex_arrays import VertexArrays
 
 SURFACE_COLOR = (0.80, 0.78, 0.74)
-BACKGROUND = (1.0, 1.0, 1.0, 1.0)
 CAGE_LINE_COLOR = (0.85, 0.35, 0.10, 1.0)
 CAGE_POINT_COLOR = (0.60, 0.15, 0.05, 1.0)
 CAGE_POINT_SIZE = 5.0
@@ -124,6 +123,8 @@ class Renderer(context.GPUObjects):
             self._lut = ctx.texture((colormap.LUT_SIZE, 2), 4,
                                     data=colormap.lookup_table().tobytes())
             keep(self._lut)
+            self._arrays = VertexArrays(ctx)
+            keep(self._arrays)
         except BaseException:
             self.release()
             raise
@@ -159,12 +160,8 @@ class Renderer(context.GPUObjects):
             prog["u_value_range"] = field.value_range
             prog["u_colormap"] = 0
             self._lut.use(0)
-        vao = ctx.vertex_array(prog, content, index_buffer=surface.index_buffer,
-                               index_element_size=4)
-        try:
-            vao.render(ctx.TRIANGLES, vertices=3 * surface.n_faces)
-        finally:
-            vao.release()
+        vao = self._arrays.get(prog, content, surface.index_buffer)
+        vao.render(ctx.TRIANGLES, vertices=3 * surface.n_faces)
         if cage is not None:
             self._draw_cage(cage, view, proj)
 
@@ -172,73 +169,20 @@ class Renderer(context.GPUObjects):
         ctx, prog = self.ctx, self._lines
         prog["u_view"].write(view)
         prog["u_projection"].write(proj)
-        edges = ctx.vertex_array(prog, [(cage.vertex_buffer, "3f", "in_position")],
-                                 index_buffer=cage.edge_buffer, index_element_size=4)
-        points = ctx.vertex_array(prog, [(cage.vertex_buffer, "3f", "in_position")])
-        try:
-            prog["u_color"] = CAGE_LINE_COLOR
-            edges.render(ctx.LINES, vertices=cage.n_edge_corners)
-            prog["u_color"] = CAGE_POINT_COLOR
-            ctx.point_size = CAGE_POINT_SIZE
-            points.render(ctx.POINTS, vertices=cage.n_vertices)
-        finally:
-            points.release()
-            edges.release()
+        content = [(cage.vertex_buffer, "3f", "in_position")]
+        prog["u_color"] = CAGE_LINE_COLOR
+        self._arrays.get(prog, content, cage.edge_buffer).render(
+            ctx.LINES, vertices=cage.n_edge_corners)
+        prog["u_color"] = CAGE_POINT_COLOR
+        ctx.point_size = CAGE_POINT_SIZE
+        self._arrays.get(prog, content).render(ctx.POINTS, vertices=cage.n_vertices)
 
-
-class Offscreen(context.GPUObjects):
-    """A headless render target of ``size = (width, height)`` pixels that reads back images.
-
-    Draws multisampled (``samples``, capped by the driver; 0 for none) and resolves into a
-    plain RGBA8 framebuffer before reading.
-    """
-
-    def __init__(self, ctx, size, samples=SAMPLES):
-        width, height = (int(v) for v in size)
-        limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
-        if not (1 <= width <= limit and 1 <= height <= limit):
-            raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
-        self.ctx = ctx
-        self.size = (width, height)
-        self.samples = min(int(samples), ctx.max_samples) if samples else 0
-        self._objects = []
-        keep = self._objects.append
-        color = ctx.renderbuffer(self.size, 4, samples=self.samples)
-        keep(color)
-        depth = ctx.depth_renderbuffer(self.size, samples=self.samples)
-        keep(depth)
-        self.fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
-        keep(self.fbo)
-        self._resolved = self.fbo
-        if self.samples:
-            plain = ctx.renderbuffer(self.size, 4)
-            keep(plain)
-            self._resolved = ctx.framebuffer(color_attachments=[plain])
-            keep(self._resolved)
-
-    @property
-    def aspect(self):
-        return self.size[0] / self.size[1]
-
-    def render(self, renderer, surface, camera, **kwargs):
-        """Clear, draw with ``renderer.draw`` and read the image back.
+    def render(self, target, surface, camera, **kwargs):
+        """Draw ``surface`` into ``target`` (a ``viewer.target.RenderTarget``), cleared
+        first, and read the image back; ``kwargs`` as for ``draw``.
 
         Returns
         -------
         (H, W, 4) uint8, top row first
         """
-        previous = self.ctx.fbo
-        self.fbo.use()
-        self.fbo.clear(*BACKGROUND, depth=1.0)
-        renderer.draw(surface, camera, self.aspect, **kwargs)
-        if self._resolved is not self.fbo:
-            self.ctx.copy_framebuffer(self._resolved, self.fbo)
-        data = self._resolved.read(components=4, alignment=1)
-        context.use_framebuffer(self.ctx, previous)
-        image = np.frombuffer(data, np.uint8).reshape(self.size[1], self.size[0], 4)
-        return np.ascontiguousarray(image[::-1])
-
-    def release(self):
-        if self._objects:
-            context.unbind(self.ctx, [self.fbo, self._resolved])
-        super().release()
+        return target.render(lambda: self.draw(surface, camera, target.aspect, **kwargs))

@@ -1,11 +1,13 @@
-"""The glfw window of ``python -m viewer view``: an OpenGL 3.3 core context, events, the loop.
+"""The window of ``python -m viewer view``, and its headless twin.
 
-The window makes its context with glfw (``viewer.context`` makes only headless ones),
-hands it to ``viewer.app.ViewerApp`` (a 3D model) or ``viewer.app2d.ImageApp`` (an
-image) and forwards each glfw callback to the handler of the
-same name here, which converts cursor positions from window units to framebuffer pixels
-(they differ by the content scale on a high-DPI screen) and calls the app. Tests call the
-same handlers with synthetic events.
+``ViewerWindow`` makes an OpenGL 3.3 core context with glfw (``viewer.context`` makes
+only headless ones), hands it to ``viewer.app.App`` and forwards each glfw callback to
+the handler of the same name here, which converts cursor positions from window units to
+framebuffer pixels (they differ by the content scale on a high-DPI screen) and calls the
+app. ``HeadlessWindow`` is the same front on a headless EGL context, its framebuffer a
+``viewer.target.RenderTarget``: the same handlers, frames and screenshots with no display,
+so the window's logic is tested without an X server. Tests call the handlers with
+synthetic events.
 """
 import sys
 import time
@@ -14,9 +16,9 @@ import traceback
 import glfw
 import moderngl
 
-from .app import ViewerApp
-from .app2d import ImageApp, ImageScene
+from .app import App
 from .context import GL_VERSION, GLUnavailableError
+from .target import RenderTarget, read_pixels
 
 DEFAULT_SIZE = (1024, 768)
 IDLE_WAIT_S = 0.1
@@ -37,20 +39,6 @@ class _GlfwErrors:
 _errors = _GlfwErrors()
 
 
-def collect_garbage(ctx):
-    """``ctx.gc()`` for gc_mode "context_gc", minus objects released already.
-
-    moderngl queues an object's handle when Python drops it even if it was released
-    explicitly (as the renderer does with its per-draw vertex arrays), and ``gc()`` then
-    fails on the released handle.
-    """
-    queued = ctx.objects
-    live = [obj for obj in queued if not isinstance(obj, moderngl.InvalidObject)]
-    queued.clear()
-    queued.extend(live)
-    return ctx.gc()
-
-
 def init_glfw():
     """Initialise glfw once per process; a missing display is a GLUnavailableError."""
     glfw.ERROR_REPORTING = False
@@ -62,16 +50,48 @@ def init_glfw():
             "view ...`); `python -m viewer render` needs no display")
 
 
-class ViewerWindow:
+class WindowEvents:
+    """The event handlers both windows share: positions to framebuffer pixels, then the
+    app. A window defines ``app`` and ``to_pixels``."""
+
+    def on_key(self, key, action, mods):
+        self.app.on_key(key, action, mods)
+
+    def on_mouse_button(self, button, action, mods):
+        self.app.on_mouse_button(button, action, mods)
+
+    def on_cursor(self, x, y):
+        """Cursor position in window units, as glfw reports it."""
+        self.app.on_cursor(*self.to_pixels(x, y))
+
+    def on_scroll(self, dx, dy):
+        self.app.on_scroll(dx, dy)
+
+    def screenshot(self):
+        """(H, W, 4) uint8: a fresh frame of the window's framebuffer, top row first."""
+        self.frame()
+        pending = self.ctx.error
+        if pending != "GL_NO_ERROR":
+            raise RuntimeError(f"OpenGL error {pending} while drawing the frame")
+        return self._read()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class ViewerWindow(WindowEvents):
     """A window showing a scene for editing.
 
     Parameters
     ----------
-    scene : viewer.app.Scene, or viewer.app2d.ImageScene for the 2D image mode
+    scene : viewer.scene.Scene, or viewer.scene.ImageScene for the 2D image mode
     size : (width, height) in window units
     visible : bool; False for tests and scripted screenshots (the framebuffer still works)
     title : str, optional
-    **app_options : passed to ``ViewerApp`` (options, pose, camera, clock)
+    **app_options : passed to ``App`` (options, pose, camera, clock)
     """
 
     def __init__(self, scene, *, size=DEFAULT_SIZE, visible=True, title="cagedeform",
@@ -95,12 +115,12 @@ class ViewerWindow:
             glfw.make_context_current(self.handle)
             glfw.swap_interval(1)
             self.ctx = moderngl.create_context(require=GL_VERSION)
-            # objects dropped by Python are freed by ctx.gc() once per frame, in this thread
-            self.ctx.gc_mode = "context_gc"
+            # every GL object has an owner that releases it: nothing is left to a collector
+            self.ctx.gc_mode = None
             self.screen = self.ctx.detect_framebuffer(0)
-            app_class = ImageApp if isinstance(scene, ImageScene) else ViewerApp
-            self.app = app_class(self.ctx, scene, self.framebuffer_size, scale=self.scale,
-                                 **app_options)
+            self.app = App(self.ctx, scene, self.framebuffer_size, scale=self.scale,
+                           **app_options)
+            self.app.capture = self.screenshot
         except BaseException:
             self.close()
             raise
@@ -144,19 +164,6 @@ class ViewerWindow:
         glfw.set_framebuffer_size_callback(h, lambda _w, w, hh: self.on_framebuffer_size(w, hh))
         glfw.set_window_refresh_callback(h, lambda _w: self._safe_frame())
 
-    def on_key(self, key, action, mods):
-        self.app.on_key(key, action, mods)
-
-    def on_mouse_button(self, button, action, mods):
-        self.app.on_mouse_button(button, action, mods)
-
-    def on_cursor(self, x, y):
-        """Cursor position in window units, as glfw reports it."""
-        self.app.on_cursor(*self.to_pixels(x, y))
-
-    def on_scroll(self, dx, dy):
-        self.app.on_scroll(dx, dy)
-
     def on_framebuffer_size(self, width, height):
         self.app.scale = self.scale  # the window may have moved to a screen of other density
         self.app.on_resize(width, height)
@@ -168,7 +175,6 @@ class ViewerWindow:
         """Draw one frame into the window's back buffer (not yet shown)."""
         glfw.make_context_current(self.handle)
         self.app.draw(self.screen)
-        collect_garbage(self.ctx)
 
     def _safe_frame(self):
         """A frame that cannot end the loop: a failure is reported, the next frame tries
@@ -181,10 +187,21 @@ class ViewerWindow:
                 traceback.print_exc(file=sys.stderr)
                 self.app.fail(text)
 
-    def screenshot(self):
-        """(H, W, 4) uint8: a fresh frame of the window's framebuffer, top row first."""
-        self.frame()
-        return self.app.read_screen(self.screen)
+    def _read(self):
+        image = read_pixels(self.screen, self.app.size)
+        # moderngl selects GL_COLOR_ATTACHMENT0 as the read buffer even for the default
+        # framebuffer, which OpenGL refuses (the back buffer is read all the same); drop
+        # that one error so it does not pass for a drawing error later
+        self.ctx.error
+        return image
+
+    def resize(self, width, height, timeout=5.0):
+        """Ask for a framebuffer of ``width`` x ``height`` window units and wait (up to
+        ``timeout`` seconds) until the app has it."""
+        glfw.set_window_size(self.handle, int(width), int(height))
+        deadline = time.monotonic() + timeout
+        while self.app.size != self.framebuffer_size and time.monotonic() < deadline:
+            glfw.poll_events()
 
     def run(self):
         """Show the window until it is closed (or Ctrl+Q)."""
@@ -211,15 +228,68 @@ class ViewerWindow:
             self.app = None
         ctx = getattr(self, "ctx", None)
         if ctx is not None:
-            collect_garbage(ctx)
             ctx.release()
             self.ctx = None
         glfw.make_context_current(None)
         glfw.destroy_window(self.handle)
         self.handle = None
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, *exc):
-        self.close()
+class HeadlessWindow(WindowEvents):
+    """The window's twin with no display: the app on a given headless context, drawing
+    into an offscreen framebuffer of ``size`` pixels (scale 1: window units are pixels).
+
+    Parameters
+    ----------
+    scene : viewer.scene.Scene or ImageScene
+    ctx : moderngl.Context, headless (``viewer.context.create_context``); not released here
+    size : (width, height)
+    **app_options : passed to ``App``
+    """
+
+    def __init__(self, scene, ctx, *, size=DEFAULT_SIZE, **app_options):
+        self.ctx = ctx
+        self.target = RenderTarget(ctx, size)
+        self.app = None
+        try:
+            self.app = App(ctx, scene, self.target.size, **app_options)
+            self.app.capture = self.screenshot
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def framebuffer_size(self):
+        return self.target.size
+
+    scale = 1.0
+
+    @staticmethod
+    def to_pixels(x, y):
+        return x, y
+
+    @property
+    def screen(self):
+        return self.target.fbo
+
+    def frame(self):
+        """Draw one frame into the offscreen framebuffer."""
+        self.app.draw(self.target.fbo)
+
+    def _read(self):
+        return self.target.read()
+
+    def resize(self, width, height):
+        """The framebuffer is now ``width`` x ``height`` pixels (as a window resized)."""
+        old, self.target = self.target, RenderTarget(self.ctx, (width, height))
+        old.release()
+        self.app.on_resize(width, height)
+
+    def close(self):
+        """Free the app's GPU objects and the framebuffer (not the context)."""
+        if self.app is not None:
+            self.app.release()
+            self.app = None
+        if self.target is not None:
+            self.target.release()
+            self.target = None

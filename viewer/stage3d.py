@@ -1,0 +1,282 @@
+"""The 3D stage of the viewer window: a mesh deformed on the GPU, seen through a camera.
+
+``Stage3D`` owns the GPU side of a 3D viewing: one ``viewer.deformer.Deformer`` per
+weights file, the shading pass, the cage overlay, the marks (cage vertices, selection,
+wireframe), the multisampled target the scene is drawn into (the same sample count and
+resolve as ``render``, so the window shows the pixels a headless render writes) and the
+depth probe picking reads. It implements what ``viewer.app.App`` asks of a stage: draw,
+pick, navigate and save. ``viewer.stage2d.Stage2D`` is the other one.
+"""
+import contextlib
+
+import numpy as np
+
+from precompute import io
+from precompute.deform import deform as cpu_deform
+
+from . import colormap, context
+from .camera import frame
+from .deformer import Deformer
+from .marks import Marks, edge_index_buffer
+from .navigate import KEY_ORBIT_RADIANS, KEY_PAN_PIXELS, Navigator
+from .picking import PICK_RADIUS, in_box, pick_nearest, visible_mask
+from .render import CAGE_POINT_COLOR, CAGE_POINT_SIZE, CageOverlay, Renderer, ValueField
+from .target import RenderTarget
+from .viewport import Viewport
+
+SELECTED_COLOR = (1.0, 0.72, 0.05, 1.0)
+ACTIVE_COLOR = (1.0, 1.0, 0.55, 1.0)
+XRAY_POINT_COLOR = (0.60, 0.15, 0.05, 0.9)
+SELECTED_POINT_SIZE = 9.0
+WIRE_COLOR = (0.15, 0.15, 0.18, 0.55)
+
+MOUSE_CONTROLS = [
+    ("left drag on empty space, Alt+left drag", "orbit"),
+    ("middle drag, Shift+middle drag", "pan"),
+    ("wheel", "zoom"),
+    ("left click a cage vertex", "select it"),
+    ("Shift+click", "add or remove a vertex"),
+    ("Ctrl+left drag, B then drag", "box select (with Shift: add)"),
+    ("left drag a vertex", "move the selection in the view plane"),
+]
+
+
+class Stage3D(context.GPUObjects):
+    """A mesh, its cage and the camera of a window.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context, current
+    scene : viewer.scene.Scene
+    editor : viewer.editor.Editor, the cage being edited (read, never changed here)
+    options : viewer.app.Options
+    size : (width, height) framebuffer pixels
+    scale : float, framebuffer pixels per window unit
+    camera : viewer.camera.Camera, optional; default: framed on the model and rest cage
+    """
+
+    dim = 3
+    empty_drag = "orbit"
+    """What a left drag starting on no vertex does: "orbit", "pan" or "box"."""
+    alt_drag = "orbit"
+    mouse_controls = MOUSE_CONTROLS
+    action_labels = {}
+    """What this stage's actions do where the table's labels do not say it."""
+    unsupported = {}
+    """Actions of the table this stage has no use for: name -> the message they show."""
+
+    def __init__(self, ctx, scene, editor, options, size, scale=1.0, camera=None):
+        self.ctx, self.scene, self.editor, self.options = ctx, scene, editor, options
+        self.size = (int(size[0]), int(size[1]))
+        self.scale = float(scale)
+        shown = np.vstack([scene.points, scene.rest])
+        self.navigator = Navigator(camera or frame(shown, self.aspect), shown)
+        self._field_key = self._field = None
+        self._depth_cache = None
+        self._shows = 0
+        self._objects = []
+        try:
+            self.deformers = [self._keep(Deformer(ctx, w, scene.faces, path=options.path,
+                                                  memory_limit=options.memory_limit))
+                              for w in scene.weights]
+            self.renderer = self._keep(Renderer(ctx))
+            self.cage_overlay = self._keep(CageOverlay(ctx, editor.cage, scene.cage_faces))
+            self.marks = self._keep(Marks(ctx, editor.n_vertices))
+            self._wire = edge_index_buffer(ctx, scene.faces)
+            self._keep(self._wire[0])
+            self._make_targets()
+        except BaseException:
+            self.release()
+            raise
+
+    def _make_targets(self):
+        for name, make in (("target", lambda: RenderTarget(self.ctx, self.size,
+                                                           self.options.samples)),
+                           ("probe", lambda: RenderTarget(self.ctx, self.size, depth="texture"))):
+            old = self.__dict__.get(name)
+            setattr(self, name, make())
+            if old is not None:
+                old.release()
+        self._depth_cache = None
+
+    def release(self):
+        """Free every GPU object. Safe to call twice."""
+        for name in ("target", "probe", "_field"):
+            obj = self.__dict__.pop(name, None)
+            if obj is not None:
+                obj.release()
+        self._field = None
+        super().release()
+
+    # ---------------------------------------------------------------------------------
+    # the view
+
+    @property
+    def aspect(self):
+        return self.size[0] / self.size[1]
+
+    @property
+    def camera(self):
+        return self.navigator.camera
+
+    def deformer(self, method):
+        return self.deformers[method]
+
+    def view_frame(self):
+        """The editor's view frame: the camera through the framebuffer."""
+        return Viewport(self.camera, self.size)
+
+    def resize(self, size):
+        self.size = (int(size[0]), int(size[1]))
+        self._make_targets()
+
+    def show(self, cage, method):
+        """Hand ``cage`` to the deformer of ``method`` and to the overlay."""
+        self.deformers[method].set_cage(cage)
+        self.cage_overlay.set_vertices(cage)
+        self._shows += 1
+
+    # ---------------------------------------------------------------------------------
+    # drawing
+
+    def draw(self, screen, method):
+        """The scene into ``screen``, bound on return: drawn multisampled, then copied
+        (``copy``, the overlay's full-screen pass)."""
+        self.target.use()
+        self.draw_scene(self.camera, method, highlights=True)
+        self.target.resolve()
+        screen.viewport = (0, 0, *self.size)
+        screen.use()
+        return self.target.texture
+
+    def draw_scene(self, camera, method, highlights):
+        view = self.editor.view
+        field = self._influence_field(method) if view.influence else None
+        full_cage = self.cage_overlay if view.show_cage and view.cage_edges else None
+        deformer = self.deformers[method]
+        self.renderer.draw(deformer, camera, self.aspect, field=field, cage=full_cage)
+        matrices = (camera.view_matrix(), camera.projection_matrix(self.aspect))
+        if view.model_wireframe:
+            self.marks.wireframe(matrices, deformer.position_buffer, *self._wire, WIRE_COLOR)
+        depth_test = not view.xray
+        if view.show_cage and (not view.cage_edges or (highlights and view.xray)):
+            color = CAGE_POINT_COLOR if depth_test else XRAY_POINT_COLOR
+            self._points(matrices, np.arange(self.editor.n_vertices), color, CAGE_POINT_SIZE,
+                         depth_test)
+        e = self.editor
+        if view.show_cage and highlights and e.selected.any():
+            self._points(matrices, e.selection, SELECTED_COLOR, SELECTED_POINT_SIZE, depth_test)
+            if e.active is not None and e.selected[e.active]:
+                self._points(matrices, [e.active], ACTIVE_COLOR, SELECTED_POINT_SIZE,
+                             depth_test)
+
+    def _points(self, matrices, indices, color, size, depth_test):
+        self.marks.points(matrices, self.cage_overlay.vertex_buffer, indices, color,
+                          size * self.scale, depth_test)
+
+    def _influence_field(self, method):
+        active = self.editor.active
+        if active is None:
+            return None
+        key = (method, active)
+        if key != self._field_key:
+            if self._field is not None:
+                self._field.release()
+            self._field = ValueField(self.ctx, colormap.weight_values(
+                self.scene.weights[method], active))
+            self._field_key = key
+        return self._field
+
+    # ---------------------------------------------------------------------------------
+    # picking
+
+    def _visible(self, viewport, cage, method):
+        if self.editor.view.xray:
+            return None
+        key = (self.camera.to_json(), self.camera.near, self.camera.far, self._shows,
+               method, self.size)
+        if self._depth_cache is None or self._depth_cache[0] != key:
+            deformer = self.deformers[method]
+            depth = self.probe.render(lambda: self.renderer.draw(deformer, self.camera,
+                                                                 self.aspect), depth=True)
+            self._depth_cache = (key, depth)
+        return visible_mask(viewport, cage, self._depth_cache[1])
+
+    def pick(self, cursor, cage, method):
+        """The cage vertex under ``cursor`` (framebuffer pixels), hidden ones excepted."""
+        viewport = self.view_frame()
+        pixels, _, eye_depth = viewport.project_depth(cage)
+        return pick_nearest(pixels, cursor, PICK_RADIUS * self.scale,
+                            self._visible(viewport, cage, method), eye_depth)
+
+    def box(self, cage, method, corner_a, corner_b):
+        """(S,) int64: the visible cage vertices inside the box spanned by two pixels."""
+        viewport = self.view_frame()
+        return in_box(viewport.project(cage), corner_a, corner_b,
+                      self._visible(viewport, cage, method))
+
+    # ---------------------------------------------------------------------------------
+    # navigation
+
+    def orbit(self, dx, dy):
+        self.navigator.orbit(dx, dy)
+
+    def pan(self, dx, dy):
+        self.navigator.pan(dx, dy, self.size[1])
+
+    def scroll(self, dy, cursor):
+        self.navigator.zoom(dy)
+
+    def zoom(self, steps):
+        self.navigator.zoom(steps)
+
+    def step(self, dx, dy, large):
+        """Arrow keys: orbit by a step, or (``large``) pan by one."""
+        if large:
+            self.pan(dx * KEY_PAN_PIXELS * self.scale, dy * KEY_PAN_PIXELS * self.scale)
+        else:
+            self.navigator.turn(-dx * KEY_ORBIT_RADIANS, dy * KEY_ORBIT_RADIANS)
+
+    def frame_all(self, cage, method):
+        """Fit the deformed model and the cage into the view."""
+        points = np.vstack([self.deformers[method].positions(), cage])
+        self.navigator.frame_all(points, self.aspect)
+
+    home = frame_all
+
+    # ---------------------------------------------------------------------------------
+    # files
+
+    def output_paths(self, out_dir, stem, tag):
+        """Where a save writes: ``{"model": ..., "cage": ...}``."""
+        fmt = self.options.mesh_format
+        return {"model": out_dir / f"{stem}_deformed_{tag}.{fmt}",
+                "cage": out_dir / f"{stem}_cage_deformed.obj"}
+
+    def save(self, paths, cage, method):
+        """The deformed model (CPU reference positions) and the deformed cage."""
+        io.save_mesh(paths["cage"], cage, self.scene.cage_faces)
+        io.save_mesh(paths["model"], cpu_deform(self.scene.weights[method], cage),
+                     self.scene.faces)
+        return [paths["model"], paths["cage"]]
+
+    @contextlib.contextmanager
+    def pose_renderer(self, method):
+        """A function drawing one pose into an image as the view shows it (no highlights)."""
+        deformer = self.deformers[method]
+        target = RenderTarget(self.ctx, self.size, self.options.samples)
+
+        def render(pose):
+            deformer.set_cage(pose)
+            self.cage_overlay.set_vertices(pose)
+            return target.render(lambda: self.draw_scene(self.camera, method, False))
+
+        try:
+            yield render
+        finally:
+            target.release()
+
+    def counts_line(self):
+        e, scene = self.editor, self.scene
+        return (f"model {len(scene.points):,} points, {len(scene.faces):,} triangles;  cage "
+                f"{e.n_vertices} vertices, {int(e.selected.sum())} selected")
