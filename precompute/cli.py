@@ -6,6 +6,7 @@
     python -m precompute cage MODEL -o CAGE.obj --kind box       # build a cage
     python -m precompute check-cage CAGE [--model MODEL]         # is a cage usable?
     python -m precompute polygon --rect X0 Y0 X1 Y1 -o poly.txt  # a 2D control polygon
+    python -m precompute export W.npz -o rig.glb                 # the rig as a glTF skin
 
 In 2D, MODEL is an image and CAGE a polygon file (count, then ``x y`` lines); the points
 are the vertices of a regular grid over the image (``--grid`` cells on the longer side).
@@ -78,6 +79,35 @@ def build_parser():
                    "faces are used, and its vertices must be the weights' points)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=cmd_deform)
+
+    p = sub.add_parser(
+        "export", help="write the rig as glTF 2.0 (a skin, or morph targets for Green)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write the model and its cage rig as glTF 2.0 for Blender, game engines and\n"
+        "web viewers. MVC and harmonic weights become a skin with one translating joint per\n"
+        "cage vertex and K influences per point; Green coordinates, which no skin can\n"
+        "express, are baked from --poses as morph targets. 2D weights become the image grid\n"
+        "as a textured plane with the image embedded.",
+        epilog="examples:\n"
+        "  cage-precompute export W.npz -o rig.glb --poses keys.npz --with-cage\n"
+        "  cage-precompute export green.npz -o green.glb --poses keys.npz --fps 24")
+    p.add_argument("weights", help="weights file (.npz)")
+    p.add_argument("-o", "--output", required=True, help="OUT.glb (binary) or OUT.gltf")
+    p.add_argument("--model", default=None, help="3D: the model the weights belong to (its "
+                   "faces are used; default: the faces stored in the weights file)")
+    p.add_argument("--image", default=None, help="2D: the image to embed (default: the one "
+                   "the weights were computed for)")
+    p.add_argument("--influences", type=int, default=8, metavar="K",
+                   help="weights kept per point, stored in sets of 4 (default 8)")
+    p.add_argument("--poses", default=None, metavar="POSES",
+                   help="keyframes saved by the viewer window (Ctrl+K, .npz or .json): an "
+                   "animation with linear translation keys (Green: morph targets)")
+    p.add_argument("--fps", type=float, default=24.0, metavar="N",
+                   help="Green: morph-target frames per second of the poses (default 24)")
+    p.add_argument("--with-cage", action="store_true",
+                   help="also write the cage as lines, moved like the model")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=cmd_export)
 
     p = sub.add_parser(
         "cage", help="build a cage around a 3D model",
@@ -357,6 +387,43 @@ def cmd_deform(args):
             raise InputError(f"{args.weights}: holds no model faces; pass --model MODEL")
         io.save_mesh(out, deform(w, cage), faces)
     _say(args, f"wrote {out}")
+    return 0
+
+
+def cmd_export(args):
+    from . import io
+    from .gltf import export_gltf
+
+    w = io.load_weights(args.weights)
+    faces, image, times, poses = None, None, None, None
+    if args.model:
+        if w.dim == 2:
+            raise InputError(f"--model {args.model}: only for 3D weights; 2D uses --image")
+        vertices, faces = io.load_mesh(args.model)
+        io.check_points_match(w, vertices, args.weights, args.model)
+    if w.dim == 2:
+        image_path = args.image or w.meta.get("image")
+        if not image_path:
+            raise InputError(f"{args.weights}: names no image; pass --image IMAGE")
+        image = io.load_image(image_path)
+    if args.poses:
+        # the keyframe format belongs to the window that writes it; reading it needs no GL
+        from viewer.anim import PoseSequence
+
+        sequence = PoseSequence.load(args.poses, w.cage_vertices)
+        if w.method == "green":
+            if not args.fps > 0:
+                raise InputError(f"--fps {args.fps}: give a positive number of frames per "
+                                 "second")
+            poses = np.stack(sequence.sample(args.fps))
+            times = np.linspace(0.0, sequence.duration, len(poses))
+        else:
+            poses, times = np.stack(sequence.poses), np.asarray(sequence.times)
+    report = export_gltf(args.output, w, faces=faces, influences=args.influences,
+                         times=times, poses=poses, with_cage=args.with_cage, image=image)
+    what = f"skin, {w.n_cage} joints" if report.kind == "skin" else "morph targets"
+    _say(args, f"wrote {args.output}: {w.method} {w.dim}D, {w.n_points} points, {what}",
+         *report.lines())
     return 0
 
 

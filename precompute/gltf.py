@@ -1,0 +1,544 @@
+"""Writing a weights file as a glTF 2.0 asset that plays in any glTF viewer or engine.
+
+For mean value and harmonic coordinates the cage deformation is linear blend skinning
+with one translating joint per cage vertex: by partition of unity and linear precision
+
+    p' = sum_i w_i v'_i = sum_i w_i (p + (v'_i - v_i)).
+
+So the rig is one joint node per cage vertex, all children of one identity root (the
+skin's ``skeleton``); joint i sits at the rest vertex v_i and its inverse bind matrix is
+the translation by -v_i. At the rest pose every joint matrix is the identity, so the rest
+shape is exact for any normalised weights. glTF carries 4 influences per JOINTS_n /
+WEIGHTS_n pair, non-negative and summing to one, so each point keeps its K largest
+weights (``influences``). A pose sequence becomes LINEAR translation channels at the
+keyframe times: LBS is linear in the joint translations, so this is the motion the viewer
+window plays between keyframes.
+
+Green coordinates also depend on the deformed face normals, which no skin expresses:
+their poses are baked as morph targets (one per sampled frame) with a weights animation
+that steps through them.
+
+2D weights become the image grid as a flat textured mesh in the z = 0 plane, y up, the
+image's longer side one unit long; the image is embedded, with alpha cleared outside the
+rest polygon so the picture ends along the polygon as the 2D warp does.
+"""
+import base64
+import io as _io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "DEFAULT_INFLUENCES",
+    "ExportReport",
+    "export_gltf",
+    "group_moves",
+    "image_plane",
+    "influence_error",
+    "plain_influences",
+]
+
+DEFAULT_INFLUENCES = 8
+
+# glTF component types and buffer-view targets (Khronos glTF 2.0, 3.6.2 and 3.6.1)
+_BYTE, _UBYTE, _USHORT, _UINT, _FLOAT = 5120, 5121, 5123, 5125, 5126
+_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+_TRIANGLES, _LINES = 4, 1
+_TYPES = {1: "SCALAR", 2: "VEC2", 3: "VEC3", 4: "VEC4", 16: "MAT4"}
+
+
+@dataclass
+class ExportReport:
+    """What an export wrote and what its K influences cost.
+
+    Attributes
+    ----------
+    path : Path
+    kind : str, "skin" or "morph"
+    influences : int, K actually used (at most the cage's vertex count)
+    rest_error : float, max |LBS at the rest pose - dense| / diagonal
+    move_error : dict, {"max", "mean"} |LBS - dense| / diagonal over ``group_moves``
+    frames : int, keyframes (skin) or morph targets written
+    """
+
+    path: Path
+    kind: str
+    influences: int = 0
+    rest_error: float = 0.0
+    move_error: dict = field(default_factory=dict)
+    frames: int = 0
+
+    def lines(self):
+        """Human-readable summary lines."""
+        out = []
+        if self.kind == "skin":
+            out.append(f"  skin: {self.influences} influences per point; vs the dense "
+                       f"weights: rest {self.rest_error:.2e}, cage groups moved by 5 % of "
+                       f"the diagonal max "
+                       f"{self.move_error['max']:.2e} mean {self.move_error['mean']:.2e} "
+                       "(of the model's diagonal)")
+        else:
+            out.append(f"  morph targets: {self.frames} frames baked from the dense weights")
+        return out
+
+
+# ---------------------------------------------------------------------------------------
+# choosing the influences
+
+
+def plain_influences(dense, k):
+    """The ``k`` largest weights of each row, negatives dropped, renormalised to sum 1.
+
+    Parameters
+    ----------
+    dense : (N, M) float64
+    k : int, 1 <= k <= M
+
+    Returns
+    -------
+    index : (N, k) int64
+    value : (N, k) float64, non-negative, each row summing to 1
+
+    Examples
+    --------
+    >>> index, value = plain_influences(np.array([[0.5, 0.3, 0.2]]), 2)
+    >>> value.round(3).tolist()
+    [[0.625, 0.375]]
+    """
+    dense = np.asarray(dense, dtype=np.float64)
+    index = np.argpartition(-dense, k - 1, axis=1)[:, :k] if k < dense.shape[1] else \
+        np.broadcast_to(np.arange(dense.shape[1]), dense.shape).copy()
+    value = np.maximum(np.take_along_axis(dense, index, axis=1), 0.0)
+    # partition of unity puts a positive weight in every row, and argpartition keeps it
+    value /= value.sum(axis=1, keepdims=True)
+    return index.astype(np.int64), value
+
+
+def group_moves(cage_vertices, fraction=0.05, size=None):
+    """Test deformations: the cage vertices at each end of each axis moved as a group.
+
+    For each axis and each end, the quarter of the cage's vertices furthest along that
+    end is moved by ``fraction`` of ``size`` along the axis (outwards) and, in turn, along
+    each other axis: non-affine edits of the kind a user makes.
+
+    Parameters
+    ----------
+    cage_vertices : (M, dim) float64
+    fraction : float
+    size : float, optional; the length ``fraction`` refers to (default: the cage's
+        bounding-box diagonal)
+
+    Returns
+    -------
+    list of (M, dim) float64 deformed cages, ``2 * dim * dim`` of them
+
+    Examples
+    --------
+    >>> moves = group_moves(np.array([[0., 0], [1, 0], [1, 1], [0, 1]]))
+    >>> len(moves), moves[0].shape
+    (8, (4, 2))
+    """
+    cage_vertices = np.asarray(cage_vertices, dtype=np.float64)
+    m, dim = cage_vertices.shape
+    if size is None:
+        size = float(np.linalg.norm(np.ptp(cage_vertices, axis=0))) or 1.0
+    count = max(1, m // 4)
+    moves = []
+    for axis in range(dim):
+        for sign in (1.0, -1.0):
+            group = np.argsort(-sign * cage_vertices[:, axis], kind="stable")[:count]
+            for direction in range(dim):
+                moved = cage_vertices.copy()
+                moved[group, direction] += (sign if direction == axis else 1.0) * fraction * size
+                moves.append(moved)
+    return moves
+
+
+def influence_error(dense, index, value, points, cage_vertices, deformed, size):
+    """Per-point |skinned - dense| / size for one deformed cage.
+
+    The skin moves a point by its kept weights' joint translations,
+    p + sum_K w_k (v'_k - v_k); the dense deformation is sum_M w_i v'_i.
+
+    Parameters
+    ----------
+    dense : (N, M) float64
+    index, value : (N, K) the kept influences
+    points : (N, dim) float64, the rest positions
+    cage_vertices : (M, dim) float64, the rest cage
+    deformed : (M, dim) float64, the moved cage
+    size : float, the length errors are relative to
+
+    Returns
+    -------
+    (N,) float64
+
+    Examples
+    --------
+    >>> cage = np.array([[0.], [1.]]); moved = np.array([[0.], [2.]])
+    >>> d = np.array([[0.5, 0.5]]); p = np.array([[0.5]])
+    >>> influence_error(d, np.array([[0]]), np.array([[1.0]]), p, cage, moved, 1.0).tolist()
+    [0.5]
+    """
+    from .deform import vertex_term
+
+    full = vertex_term(deformed, dense=dense)
+    skinned = points + vertex_term(np.asarray(deformed) - cage_vertices, index=index,
+                                   value=value)
+    return np.linalg.norm(skinned - full, axis=1) / size
+
+
+# ---------------------------------------------------------------------------------------
+# the 2D image as a plane
+
+
+def image_plane(pixels, image_size):
+    """Pixel coordinates (x right, y down) to the glTF plane: y up, the longer side 1.
+
+    Parameters
+    ----------
+    pixels : (N, 2) float64
+    image_size : (width, height)
+
+    Returns
+    -------
+    (N, 3) float64, z = 0
+
+    Examples
+    --------
+    >>> image_plane(np.array([[100., 50.]]), (200, 100)).tolist()
+    [[0.5, -0.25, 0.0]]
+    """
+    pixels = np.asarray(pixels, dtype=np.float64)
+    scale = 1.0 / max(image_size)
+    out = np.zeros(pixels.shape[:-1] + (3,))
+    out[..., 0] = pixels[..., 0] * scale
+    out[..., 1] = -pixels[..., 1] * scale
+    return out
+
+
+def _masked_png(image, polygon, image_size):
+    """The image as PNG bytes with alpha 0 where a texel's centre lies outside the rest
+    polygon (texel centres mapped into the weights' pixel frame)."""
+    from PIL import Image
+
+    from .bind import inside_mask
+
+    height, width = image.shape[:2]
+    ys, xs = np.mgrid[0:height, 0:width]
+    centres = np.stack([(xs.ravel() + 0.5) * image_size[0] / width,
+                        (ys.ravel() + 0.5) * image_size[1] / height], axis=1)
+    rgba = np.array(image, dtype=np.uint8, copy=True)
+    rgba[..., 3][~inside_mask(centres, polygon, None).reshape(height, width)] = 0
+    buf = _io.BytesIO()
+    Image.fromarray(rgba).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------------------
+# the asset
+
+
+class _Asset:
+    """glTF JSON plus one binary buffer, built up accessor by accessor."""
+
+    def __init__(self):
+        self.json = {"asset": {"version": "2.0", "generator": "cagedeform"},
+                     "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [],
+                     "accessors": [], "bufferViews": [], "buffers": []}
+        self.blob = bytearray()
+
+    def view(self, data, target=None):
+        while len(self.blob) % 4:
+            self.blob.append(0)
+        view = {"buffer": 0, "byteOffset": len(self.blob), "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        self.blob.extend(data)
+        self.json["bufferViews"].append(view)
+        return len(self.json["bufferViews"]) - 1
+
+    def accessor(self, array, component, target=None, bounds=False):
+        """An accessor over ``array`` (count, width) cast to ``component``."""
+        dtype = {_UBYTE: np.uint8, _USHORT: np.uint16, _UINT: np.uint32,
+                 _FLOAT: np.float32}[component]
+        array = np.ascontiguousarray(array, dtype=dtype)
+        width = 1 if array.ndim == 1 else int(np.prod(array.shape[1:]))
+        flat = array.reshape(len(array), width)
+        acc = {"bufferView": self.view(flat.tobytes(), target), "componentType": component,
+               "count": len(flat), "type": _TYPES[width]}
+        if bounds:
+            acc["min"] = flat.min(axis=0).astype(np.float64).tolist()
+            acc["max"] = flat.max(axis=0).astype(np.float64).tolist()
+        self.json["accessors"].append(acc)
+        return len(self.json["accessors"]) - 1
+
+    def add(self, key, item):
+        self.json.setdefault(key, []).append(item)
+        return len(self.json[key]) - 1
+
+    def _document(self):
+        import warnings
+
+        from pygltflib import GLTF2
+
+        with warnings.catch_warnings():
+            # its decoder warns that an image stored in a buffer view has no uri, as it may
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return GLTF2.from_dict(self.json)
+
+    def glb(self):
+        self.json["buffers"] = [{"byteLength": len(self.blob)}]
+        gltf = self._document()
+        gltf.set_binary_blob(bytes(self.blob))
+        return b"".join(gltf.save_to_bytes())
+
+    def gltf(self):
+        uri = "data:application/octet-stream;base64," + base64.b64encode(
+            bytes(self.blob)).decode()
+        self.json["buffers"] = [{"byteLength": len(self.blob), "uri": uri}]
+        return self._document().to_json().encode()
+
+
+def _indices(asset, faces, count):
+    component = _USHORT if count <= 65535 else _UINT
+    return asset.accessor(np.asarray(faces).reshape(-1), component, _ELEMENT_ARRAY_BUFFER)
+
+
+def _float32_rows(value):
+    """Cast rows summing to 1 to float32 so that they still sum to 1 in float32: the
+    rounding remainder goes to each row's largest weight."""
+    out = value.astype(np.float32)
+    top = np.argmax(out, axis=1)
+    rows = np.arange(len(out))
+    out[rows, top] += (1.0 - out.astype(np.float64).sum(axis=1)).astype(np.float32)
+    return out
+
+
+def _skin_attributes(asset, index, value, m):
+    """JOINTS_n / WEIGHTS_n accessors for (N, K) influences, K padded to sets of 4."""
+    n, k = index.shape
+    sets = -(-k // 4)
+    joints = np.zeros((n, 4 * sets), np.int64)
+    weights = np.zeros((n, 4 * sets), np.float64)
+    joints[:, :k], weights[:, :k] = index, value
+    weights = _float32_rows(weights)
+    joints[weights == 0] = 0  # unused slots: joint 0, weight 0 (glTF 2.0, 3.7.3.3)
+    component = _UBYTE if m <= 256 else _USHORT
+    attributes = {}
+    for s in range(sets):
+        attributes[f"JOINTS_{s}"] = asset.accessor(joints[:, 4 * s:4 * s + 4], component,
+                                                   _ARRAY_BUFFER)
+        attributes[f"WEIGHTS_{s}"] = asset.accessor(weights[:, 4 * s:4 * s + 4], _FLOAT,
+                                                    _ARRAY_BUFFER)
+    return attributes
+
+
+def _normals(positions, faces):
+    from .deform import vertex_normals
+
+    normals = vertex_normals(positions, faces)
+    normals[np.linalg.norm(normals, axis=1) == 0] = (0.0, 0.0, 1.0)  # no area: any unit
+    return normals
+
+
+def _cage_edges(w):
+    if w.dim == 2:
+        m = w.n_cage
+        return np.stack([np.arange(m), (np.arange(m) + 1) % m], axis=1)
+    f = w.cage_faces.astype(np.int64)
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    return np.unique(edges, axis=0)
+
+
+def export_gltf(path, w, *, faces=None, influences=DEFAULT_INFLUENCES, times=None,
+                poses=None, with_cage=False, image=None):
+    """Write the rig of a weights file as ``.glb`` (binary) or ``.gltf`` (embedded JSON).
+
+    Parameters
+    ----------
+    path : str or Path, ending in .glb or .gltf; written atomically
+    w : precompute.io.Weights
+    faces : (T, 3) int, the model's triangles (3D; default ``w.model_faces``). In 2D the
+        image grid's triangles are used.
+    influences : int, K weights per point for a skin (MVC, harmonic), in sets of 4
+    times : (P,) float64 seconds, increasing from 0, with ``poses``
+    poses : (P, M, dim) float64, the cage at each time. A skin gets LINEAR translation
+        channels at these times; Green coordinates, which need them, get one morph target
+        per pose (sample them at the frame rate wanted).
+    with_cage : bool, also write the cage as a line mesh moved like the model
+    image : (H, W, 4) uint8, 2D only: the image to embed as the texture
+
+    Returns
+    -------
+    ExportReport
+
+    Examples
+    --------
+    >>> w = load_weights("W.npz")                          # doctest: +SKIP
+    >>> export_gltf("rig.glb", w).lines()                  # doctest: +SKIP
+    """
+    from .io import atomic_write
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".glb", ".gltf"):
+        raise InputError(f"{path}: write glTF as .glb (binary) or .gltf (JSON)")
+    if w.method == "green" and poses is None:
+        raise InputError(
+            f"{path}: Green coordinates are not a skin: the deformed point depends on the "
+            "cage's face normals, which no joint transform carries. Give --poses POSES "
+            "(keyframes saved by the viewer window) to bake them as morph targets")
+    if influences < 1:
+        raise InputError(f"--influences {influences}: give at least 1")
+    if poses is not None:
+        poses = np.asarray(poses, dtype=np.float64)
+        times = np.asarray(times, dtype=np.float64)
+        if poses.shape[1:] != w.cage_vertices.shape or len(times) != len(poses):
+            raise InputError(f"poses of shape {poses.shape} do not fit the cage "
+                             f"{w.cage_vertices.shape}")
+    if w.dim == 3:
+        faces = w.model_faces if faces is None else faces
+        if faces is None:
+            raise InputError("the weights file holds no model faces; pass --model MODEL")
+        faces = np.asarray(faces, dtype=np.int64)
+        to_scene = np.asarray
+    else:
+        from .grid2d import grid_triangles
+
+        if "grid_shape" not in w.meta or "image_size" not in w.meta:
+            raise InputError("the 2D weights file lacks its grid layout in meta; recompute "
+                             "it with `cage-precompute weights`")
+        faces = grid_triangles(tuple(w.meta["grid_shape"]))
+        image_size = tuple(w.meta["image_size"])
+
+        def to_scene(pixels):
+            return image_plane(pixels, image_size)
+
+    asset = _Asset()
+    points = to_scene(w.points)
+    rest_cage = to_scene(w.cage_vertices)
+    size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
+    normals = _normals(points, faces) if w.dim == 3 else np.tile([0.0, 0.0, 1.0],
+                                                                 (len(points), 1))
+    attributes = {"POSITION": asset.accessor(points, _FLOAT, _ARRAY_BUFFER, bounds=True),
+                  "NORMAL": asset.accessor(normals, _FLOAT, _ARRAY_BUFFER)}
+    material = {"name": "model", "doubleSided": True,
+                "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0],
+                                         "metallicFactor": 0.0, "roughnessFactor": 0.7}}
+    if w.dim == 2:
+        uv = w.points / np.asarray(image_size, np.float64)
+        attributes["TEXCOORD_0"] = asset.accessor(uv, _FLOAT, _ARRAY_BUFFER)
+        if image is not None:
+            png = _masked_png(image, w.cage_vertices, image_size)
+            asset.add("images", {"bufferView": asset.view(png), "mimeType": "image/png"})
+            asset.add("samplers", {"magFilter": 9729, "minFilter": 9729,
+                                   "wrapS": 33071, "wrapT": 33071})
+            asset.add("textures", {"sampler": 0, "source": 0})
+            material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+            material["pbrMetallicRoughness"]["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
+            material["alphaMode"] = "MASK"
+        material["extensions"] = {"KHR_materials_unlit": {}}
+        asset.json["extensionsUsed"] = ["KHR_materials_unlit"]
+    asset.add("materials", material)
+    primitive = {"attributes": attributes, "indices": _indices(asset, faces, len(points)),
+                 "material": 0, "mode": _TRIANGLES}
+    report = ExportReport(path, "skin" if w.method != "green" else "morph")
+    scene_nodes = asset.json["scenes"][0]["nodes"]
+
+    cage_edges = _cage_edges(w) if with_cage else None
+    if with_cage:
+        asset.add("materials", {"name": "cage", "pbrMetallicRoughness": {
+            "baseColorFactor": [0.9, 0.5, 0.1, 1.0], "metallicFactor": 0.0},
+            "extensions": {"KHR_materials_unlit": {}}})
+        asset.json["extensionsUsed"] = ["KHR_materials_unlit"]
+        cage_primitive = {"attributes": {"POSITION": asset.accessor(
+            rest_cage, _FLOAT, _ARRAY_BUFFER, bounds=True)},
+            "indices": _indices(asset, cage_edges, len(rest_cage)), "material": 1,
+            "mode": _LINES}
+
+    if w.method == "green":
+        frames = poses
+        from .deform import deform
+
+        targets, cage_targets = [], []
+        for pose in frames:
+            moved = to_scene(deform(w, pose))
+            delta = {"POSITION": asset.accessor(moved - points, _FLOAT, _ARRAY_BUFFER,
+                                                bounds=True)}
+            if w.dim == 3:
+                delta["NORMAL"] = asset.accessor(_normals(moved, faces) - normals, _FLOAT,
+                                                 _ARRAY_BUFFER)
+            targets.append(delta)
+            if with_cage:
+                cage_targets.append({"POSITION": asset.accessor(
+                    to_scene(pose) - rest_cage, _FLOAT, _ARRAY_BUFFER, bounds=True)})
+        p = len(frames)
+        primitive["targets"] = targets
+        meshes = [{"name": "model", "primitives": [primitive], "weights": [0.0] * p}]
+        if with_cage:
+            cage_primitive["targets"] = cage_targets
+            meshes.append({"name": "cage", "primitives": [cage_primitive],
+                           "weights": [0.0] * p})
+        nodes = []
+        for k, mesh in enumerate(meshes):
+            asset.json["meshes"].append(mesh)
+            nodes.append(asset.add("nodes", {"name": mesh["name"], "mesh": k}))
+        scene_nodes.extend(nodes)
+        if p > 1:
+            step = asset.accessor(times, _FLOAT, bounds=True)
+            one_hot = asset.accessor(np.eye(p).reshape(-1), _FLOAT)
+            sampler = {"input": step, "output": one_hot, "interpolation": "LINEAR"}
+            asset.add("animations", {
+                "name": "poses", "samplers": [sampler],
+                "channels": [{"sampler": 0, "target": {"node": node, "path": "weights"}}
+                             for node in nodes]})
+        report.frames = p
+    else:
+        dense = w.dense_vertex_weights()
+        k = int(min(influences, w.n_cage))
+        index, value = plain_influences(dense, k)
+        report.influences = k
+        rest = influence_error(dense, index, value, points, rest_cage, rest_cage, size)
+        report.rest_error = float(rest.max())
+        moved = np.concatenate([
+            influence_error(dense, index, value, points, rest_cage, cage, size)
+            for cage in group_moves(rest_cage, 0.05, size)])
+        report.move_error = {"max": float(moved.max()), "mean": float(moved.mean())}
+        primitive["attributes"].update(_skin_attributes(asset, index, value, w.n_cage))
+        asset.json["meshes"].append({"name": "model", "primitives": [primitive]})
+        root = asset.add("nodes", {"name": "cage_root", "children": []})
+        joints = [asset.add("nodes", {"name": f"cage_{i}", "translation": v.tolist()})
+                  for i, v in enumerate(rest_cage)]
+        asset.json["nodes"][root]["children"] = joints
+        inverse_bind = np.tile(np.eye(4), (w.n_cage, 1, 1))
+        inverse_bind[:, 3, :3] = -rest_cage  # column-major: the translation is row 3 here
+        asset.add("skins", {"name": "cage", "skeleton": root, "joints": joints,
+                            "inverseBindMatrices": asset.accessor(inverse_bind, _FLOAT)})
+        model = asset.add("nodes", {"name": "model", "mesh": 0, "skin": 0})
+        scene_nodes.extend([root, model])
+        if with_cage:
+            m = w.n_cage
+            cage_primitive["attributes"].update(_skin_attributes(
+                asset, np.arange(m)[:, None], np.ones((m, 1)), m))
+            asset.json["meshes"].append({"name": "cage", "primitives": [cage_primitive]})
+            scene_nodes.append(asset.add("nodes", {"name": "cage", "mesh": 1, "skin": 0}))
+        if poses is not None and len(poses) > 1:
+            step = asset.accessor(times, _FLOAT, bounds=True)
+            scene_poses = to_scene(poses)
+            samplers, channels = [], []
+            for i, joint in enumerate(joints):
+                samplers.append({"input": step, "interpolation": "LINEAR",
+                                 "output": asset.accessor(scene_poses[:, i], _FLOAT)})
+                channels.append({"sampler": i, "target": {"node": joint,
+                                                          "path": "translation"}})
+            asset.add("animations", {"name": "poses", "samplers": samplers,
+                                     "channels": channels})
+        report.frames = 0 if poses is None else len(poses)
+
+    atomic_write(path, asset.glb() if suffix == ".glb" else asset.gltf())
+    return report
+

@@ -1,0 +1,269 @@
+"""glTF export: every variant passes the Khronos validator, and what an independent reader
+gets back from the file deforms like the dense weights."""
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import ROOT, missing
+from gltfread import Gltf
+
+from precompute.bind import bind
+from precompute.cli import main
+from precompute.deform import deform
+from precompute.errors import InputError
+from precompute.gltf import export_gltf, group_moves, image_plane, plain_influences
+from precompute.io import Cage, load_weights, save_weights
+
+NODE_MODULES = ROOT / ".venv" / "node" / "node_modules"
+
+
+def _cage(mesh, scale):
+    v = np.asarray(mesh.vertices) * scale
+    return Cage(v, np.asarray(mesh.faces), np.arange(len(v)))
+
+
+def _bumpy(subdivisions):
+    """A stretched, bumpy sphere: detail the cage has to carry, no flat symmetry."""
+    mesh = trimesh.creation.icosphere(subdivisions)
+    v = np.asarray(mesh.vertices)
+    r = 1.0 + 0.12 * np.sin(3 * v[:, 0] + 1) * np.cos(2 * v[:, 1]) + 0.08 * np.sin(5 * v[:, 2])
+    return v * r[:, None] * [1.6, 1.0, 0.8], np.asarray(mesh.faces)
+
+
+@pytest.fixture(scope="module")
+def small():
+    """Harmonic weights of a small model in a 12-vertex cage (K = M keeps every weight)."""
+    v, f = _bumpy(3)
+    w = bind("harmonic", v, _cage(trimesh.creation.icosahedron(), [1.6 * 1.8, 1.8, 1.8]),
+             grid=24, dtype=np.float64)
+    w.model_faces = f.astype(np.int32)
+    return w
+
+
+def _diag(points):
+    return float(np.linalg.norm(np.ptp(points, axis=0)))
+
+
+def _poses(rest):
+    bent = rest.copy()
+    bent[rest[:, 0] > 0] += [0.0, 0.4, 0.1]
+    return np.array([0.0, 1.0, 2.5]), np.stack([rest, bent, rest * [1.1, 0.9, 1.0]])
+
+
+def validate(paths):
+    """Khronos glTF validator reports, one per file."""
+    node = shutil.which("node")
+    if node is None or not (NODE_MODULES / "gltf-validator").is_dir():
+        missing("node and the npm package gltf-validator are not installed (.ci/setup)")
+    out = subprocess.run([node, str(ROOT / "tests" / "gltf_validate.js"), *map(str, paths)],
+                         env=dict(os.environ, NODE_PATH=str(NODE_MODULES)),
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return {r["file"]: r["issues"] for r in json.loads(out.stdout)}
+
+
+def test_rest_pose_is_exact_and_animation_matches_the_dense_weights(small, tmp_path):
+    path = tmp_path / "rig.glb"
+    times, poses = _poses(small.cage_vertices)
+    report = export_gltf(path, small, influences=12, times=times, poses=poses, with_cage=True)
+    assert report.influences == 12 and report.frames == 3
+    g = Gltf(path)
+    size = _diag(small.points)
+    rest = g.skinned_positions("model")
+    assert np.abs(rest - small.points).max() <= 1e-5 * size
+    # with all 12 influences the skin is the dense deformation, at the keys and between them
+    for t in (0.0, 0.4, 1.0, 1.7, 2.5):
+        k = min(np.searchsorted(times, t, side="right") - 1, 1)
+        u = (t - times[k]) / (times[k + 1] - times[k])
+        cage = (1 - u) * poses[k] + u * poses[k + 1]
+        err = np.abs(g.skinned_positions("model", t) - deform(small, cage)).max()
+        assert err <= 1e-5 * size, (t, err)
+        assert np.abs(g.skinned_positions("cage", t) - cage).max() <= 1e-5 * size
+    skin = g.json["skins"][0]
+    root = g.json["nodes"][skin["skeleton"]]
+    assert sorted(root["children"]) == sorted(skin["joints"]) and "translation" not in root
+    np.testing.assert_allclose([g.json["nodes"][j]["translation"] for j in skin["joints"]],
+                               small.cage_vertices, atol=1e-12)
+
+
+@pytest.mark.parametrize("k", [1, 4, 5, 8])
+def test_influences_come_in_sets_of_four(small, tmp_path, k):
+    path = tmp_path / "rig.gltf"
+    export_gltf(path, small, influences=k)
+    prim = Gltf(path).primitive("model")
+    sets = -(-k // 4)
+    assert sorted(a for a in prim["attributes"] if a.startswith("JOINTS")) == [
+        f"JOINTS_{s}" for s in range(sets)]
+    g = Gltf(path)
+    weights = np.concatenate([g.accessor(prim["attributes"][f"WEIGHTS_{s}"])
+                              for s in range(sets)], axis=1)
+    assert (weights >= 0).all() and (np.count_nonzero(weights, axis=1) <= k).all()
+    assert np.abs(weights.astype(np.float64).sum(axis=1) - 1).max() < 1e-6
+    assert np.abs(g.skinned_positions("model") - small.points).max() <= 1e-5 * _diag(
+        small.points)
+
+
+@pytest.fixture(scope="module")
+def fifty_k():
+    """Harmonic weights of a ~41k-vertex model in a 42-vertex cage, dense float64."""
+    v, f = _bumpy(6)
+    w = bind("harmonic", v, _cage(trimesh.creation.icosphere(1), [1.6 * 1.45, 1.45, 1.2]),
+             grid=48, dtype=np.float64)
+    w.model_faces = f.astype(np.int32)
+    return w
+
+
+def test_eight_influences_follow_the_dense_weights_under_group_moves(fifty_k, tmp_path):
+    path = tmp_path / "rig.glb"
+    report = export_gltf(path, fifty_k, influences=8)
+    g = Gltf(path)
+    size = _diag(fifty_k.points)
+    worst = 0.0
+    for cage in group_moves(fifty_k.cage_vertices, 0.05, size):
+        dense = deform(fifty_k, cage)
+        joints = [g.node(f"cage_{i}") for i in range(fifty_k.n_cage)]
+        for j, v in zip(joints, cage):
+            g.json["nodes"][j]["translation"] = v.tolist()
+        worst = max(worst, float(np.linalg.norm(g.skinned_positions("model") - dense,
+                                                axis=1).max()) / size)
+    # the report's own measure of the same moves is what the file read back does
+    assert report.move_error["max"] == pytest.approx(worst, rel=1e-3, abs=1e-6)
+    # renormalised top-K moves a point by at most twice its dropped weight times the
+    # largest joint move
+    dense = fifty_k.vertex_weights
+    dropped = 1.0 - np.sort(dense, axis=1)[:, -8:].sum(axis=1)
+    assert 0 < worst <= 2 * 0.05 * dropped.max() * 1.001
+
+
+def test_green_poses_become_morph_targets(tmp_path):
+    v, f = _bumpy(2)
+    w = bind("green", v, _cage(trimesh.creation.icosahedron(), [2.9, 1.8, 1.8]),
+             dtype=np.float64)
+    w.model_faces = f.astype(np.int32)
+    with pytest.raises(InputError, match="not a skin"):
+        export_gltf(tmp_path / "g.glb", w)
+    times, poses = _poses(w.cage_vertices)
+    path = tmp_path / "g.glb"
+    report = export_gltf(path, w, times=times, poses=poses, with_cage=True)
+    assert report.kind == "morph" and report.frames == 3
+    g = Gltf(path)
+    size = _diag(w.points)
+    for k, t in enumerate(times):
+        assert np.abs(g.morphed_positions("model", t) - deform(w, poses[k])).max() <= 1e-5 * size
+        assert np.abs(g.morphed_positions("cage", t) - poses[k]).max() <= 1e-5 * size
+    halfway = g.morphed_positions("model", 0.5)
+    expected = 0.5 * (deform(w, poses[0]) + deform(w, poses[1]))
+    assert np.abs(halfway - expected).max() <= 1e-5 * size
+
+
+@pytest.fixture(scope="module")
+def image_weights(tmp_path_factory):
+    from precompute.cli import load_points
+    from precompute.io import load_cage, save_image, save_polygon
+    from precompute.polygon import circle_polygon
+
+    folder = tmp_path_factory.mktemp("image")
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, (48, 64, 4), dtype=np.uint8)
+    image[..., 3] = 255
+    save_image(folder / "img.png", image)
+    save_polygon(folder / "poly.txt", circle_polygon(32, 24, 20, 9))
+    points, _, meta = load_points(folder / "img.png", 16)
+    w = bind("mvc", points, load_cage(folder / "poly.txt"), dtype=np.float64, meta=meta)
+    save_weights(folder / "W.npz", w)
+    return folder, w, image
+
+
+def test_2d_image_is_a_textured_skinned_plane(image_weights, tmp_path):
+    from PIL import Image
+
+    from precompute.bind import inside_mask
+
+    folder, w, image = image_weights
+    # inside the convex polygon MVC is positive: K = M keeps it whole
+    inside = inside_mask(w.points, w.cage_vertices, None)
+    path = tmp_path / "img.glb"
+    export_gltf(path, w, influences=w.n_cage, image=image, with_cage=True)
+    g = Gltf(path)
+    plane = image_plane(w.points, w.meta["image_size"])
+    assert np.abs(g.skinned_positions("model") - plane).max() <= 1e-5 * _diag(plane)
+    moved = w.cage_vertices + [[3.0, -2.0]] * (w.cage_vertices[:, :1] > 32)
+    nodes = [g.node(f"cage_{i}") for i in range(w.n_cage)]
+    for j, v in zip(nodes, image_plane(moved, w.meta["image_size"])):
+        g.json["nodes"][j]["translation"] = v.tolist()
+    expected = image_plane(deform(w, moved), w.meta["image_size"])
+    err = np.abs(g.skinned_positions("model") - expected)[inside]
+    assert err.max() <= 1e-5 * _diag(plane)
+    uv = g.accessor(g.primitive("model")["attributes"]["TEXCOORD_0"])
+    np.testing.assert_allclose(uv, w.points / w.meta["image_size"], atol=1e-6)
+    png = g.view_bytes(g.json["images"][0]["bufferView"])
+    import io
+
+    texture = np.asarray(Image.open(io.BytesIO(png)))
+    np.testing.assert_array_equal(texture[..., :3], image[..., :3])
+    # alpha: opaque at the polygon's centre, cleared in the corners outside it
+    assert texture[24, 32, 3] == 255 and texture[0, 0, 3] == 0 and texture[47, 63, 3] == 0
+
+
+def test_every_variant_passes_the_khronos_validator(small, image_weights, tmp_path):
+    folder, w2, image = image_weights
+    times, poses = _poses(small.cage_vertices)
+    green = bind("green", small.points, Cage(small.cage_vertices, small.cage_faces,
+                                             np.arange(small.n_cage)))
+    green.model_faces = small.model_faces
+    paths = []
+    for name, w, kwargs in [
+            ("skin.glb", small, {}),
+            ("anim.gltf", small, {"times": times, "poses": poses, "with_cage": True}),
+            ("green.glb", green, {"times": times, "poses": poses, "with_cage": True}),
+            ("image.glb", w2, {"image": image, "with_cage": True,
+                               "times": [0.0, 1.0], "poses": [w2.cage_vertices,
+                                                              w2.cage_vertices * 1.05]})]:
+        paths.append(tmp_path / name)
+        export_gltf(paths[-1], w, **kwargs)
+    for path, issues in validate(paths).items():
+        errors = [m for m in issues["messages"] if m["severity"] == 0]
+        assert issues["numErrors"] == 0, (path, errors)
+        assert issues["numWarnings"] == 0, (path, issues["messages"])
+
+
+def test_cli_export(small, tmp_path, capsys):
+    save_weights(tmp_path / "W.npz", small)
+    times, poses = _poses(small.cage_vertices)
+    from viewer.anim import PoseSequence
+
+    PoseSequence(poses, times).save(tmp_path / "keys.json")
+    code = main(["export", str(tmp_path / "W.npz"), "-o", str(tmp_path / "rig.glb"),
+                 "--poses", str(tmp_path / "keys.json"), "--influences", "4"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "4 influences" in out and "12 joints" in out
+    g = Gltf(tmp_path / "rig.glb")
+    assert len(g.json["animations"][0]["channels"]) == small.n_cage
+    np.testing.assert_allclose(g.accessor(g.json["animations"][0]["samplers"][0]["input"])[:, 0],
+                               times)
+    assert main(["export", str(tmp_path / "W.npz"), "-o", str(tmp_path / "rig.fbx")]) == 2
+    assert "glb" in capsys.readouterr().err
+
+
+def test_cli_refuses_green_without_poses(tmp_path, capsys):
+    v, f = _bumpy(1)
+    w = bind("green", v, _cage(trimesh.creation.icosahedron(), [2.9, 1.8, 1.8]))
+    w.model_faces = f.astype(np.int32)
+    save_weights(tmp_path / "G.npz", w)
+    assert main(["export", str(tmp_path / "G.npz"), "-o", str(tmp_path / "g.glb")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "--poses" in err and "not a skin" in err
+    assert not (tmp_path / "g.glb").exists()
+    assert load_weights(tmp_path / "G.npz").method == "green"
+
+
+def test_plain_influences_keep_the_largest_weights():
+    dense = np.array([[0.6, -0.1, 0.3, 0.2], [0.1, 0.2, 0.3, 0.4]])
+    index, value = plain_influences(dense, 2)
+    assert [sorted(r) for r in index.tolist()] == [[0, 2], [2, 3]]
+    np.testing.assert_allclose(np.sort(value, axis=1), [[1 / 3, 2 / 3], [3 / 7, 4 / 7]])
