@@ -49,8 +49,16 @@ def inside_mask(points, cage_vertices, cage_faces):
     return np.abs(wn) > 0.5
 
 
-def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None, progress=None):
+def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None, progress=None,
+                        inside=None):
     """Run one coordinate family in float64.
+
+    Parameters
+    ----------
+    inside : (N,) bool array, optional; filled with which points are inside the cage
+        (``inside_mask``). In 3D the kernels find it on the way: the mean value and Green
+        kernels sum the faces' solid angles alongside the coordinates, the harmonic solve
+        classifies the points from the grid's cut edges.
 
     Returns
     -------
@@ -59,32 +67,47 @@ def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None,
     info : dict, method-specific solver details
     """
     dim = points.shape[1]
+    if method not in ("mvc", "green", "harmonic"):
+        raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
+    winding = None
+    if inside is not None and dim == 2:
+        inside[:] = inside_mask(points, cage_vertices, cage_faces)
+    elif inside is not None and method != "harmonic":
+        winding = np.empty(len(points))
     if method == "mvc":
         from . import mvc
 
         if dim == 3:
-            return mvc.mvc_3d(points, cage_vertices, cage_faces, progress=progress), None, {}
+            vw = mvc.mvc_3d(points, cage_vertices, cage_faces, progress=progress,
+                            winding=winding)
+            if inside is not None:
+                inside[:] = np.abs(winding) > 0.5
+            return vw, None, {}
         return mvc.mvc_2d(points, cage_vertices, progress=progress), None, {}
     if method == "green":
         from . import green
 
         if dim == 3:
-            phi, psi = green.green_3d(points, cage_vertices, cage_faces, progress=progress)
+            phi, psi = green.green_3d(points, cage_vertices, cage_faces, progress=progress,
+                                      winding=winding)
+            if inside is not None:
+                inside[:] = np.abs(winding) > 0.5
         else:
             phi, psi = green.green_2d(points, cage_vertices, progress=progress)
         return phi, psi, {}
-    if method == "harmonic":
-        from . import harmonic
+    from . import harmonic
 
-        kwargs = {} if grid is None else {"grid": grid}
-        if dim == 3:
-            weights, info = harmonic.harmonic_3d(points, cage_vertices, cage_faces,
-                                                 progress=progress, **kwargs)
-        else:
-            weights, info = harmonic.harmonic_2d(points, cage_vertices, progress=progress,
-                                                 **kwargs)
-        return weights, None, info
-    raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
+    kwargs = {} if grid is None else {"grid": grid}
+    if dim == 3:
+        outside = None if inside is None else np.empty(len(points), bool)
+        weights, info = harmonic.harmonic_3d(points, cage_vertices, cage_faces,
+                                             progress=progress, outside=outside, **kwargs)
+        if inside is not None:
+            inside[:] = ~outside
+    else:
+        weights, info = harmonic.harmonic_2d(points, cage_vertices, progress=progress,
+                                             **kwargs)
+    return weights, None, info
 
 
 def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, progress=None,
@@ -101,6 +124,7 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     dtype : numpy float dtype the weights are stored in
     meta : dict, optional; merged into the file's meta (sources, 2D grid layout)
     inside : (N,) bool, optional; ``inside_mask`` of the points, when the caller has it
+        (else the coordinates find it: ``compute_coordinates``)
 
     Returns
     -------
@@ -111,13 +135,12 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
     faces = cage.cage_faces
     timings = {}
-    t0 = time.perf_counter()
+    found = None
     if inside is None:
-        inside = inside_mask(points, cage.vertices, faces)
-        timings["inside_test_s"] = time.perf_counter() - t0
+        inside = found = np.empty(len(points), bool)
     t0 = time.perf_counter()
     vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                       progress=progress)
+                                       progress=progress, inside=found)
     timings["coordinates_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,

@@ -495,12 +495,18 @@ def check_cage(vertices, faces, model_points=None, max_pairs=5, clearance=True, 
             dist, _ = closest_faces(points[inside], vertices, faces)
             report["min_clearance_rel"] = float(dist.min() / diag)
         if len(outside):
-            problems.append(f"{len(outside)} of {len(points)} model vertices lie outside the "
-                            f"cage (first: vertex {outside[0]}); enlarge the cage to enclose "
-                            "the model, or build one with `precompute cage MODEL`")
+            problems.append(outside_problem(len(outside), len(points), outside[0]))
     report["problems"] = problems
     report["warnings"] = warnings
     return report
+
+
+def outside_problem(n_outside, n_points, first):
+    """The problem line for a cage that leaves ``n_outside`` of ``n_points`` model vertices
+    outside, ``first`` the first of them."""
+    return (f"{n_outside} of {n_points} model vertices lie outside the cage (first: vertex "
+            f"{first}); enlarge the cage to enclose the model, or build one with "
+            "`precompute cage MODEL`")
 
 
 def format_check(report, name):

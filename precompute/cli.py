@@ -246,6 +246,7 @@ def load_points(model_path, grid):
 def cmd_weights(args):
     from . import io
     from .bind import bind, inside_mask
+    from .cage import check_cage, outside_problem
     from .progress import make_bar
     from .quality import format_report
 
@@ -260,6 +261,12 @@ def cmd_weights(args):
     if out.suffix != ".npz":
         raise InputError(f"{out}: the weights file must end in .npz")
     t0 = time.perf_counter()
+    if not args.quiet:
+        from .kernelcache import compile_notice
+
+        notice = compile_notice(args.method, 2 if _is_2d(args.model) else 3)
+        if notice:
+            print(notice, file=sys.stderr, flush=True)
     points, faces, meta = load_points(args.model, args.grid if _is_2d(args.model) else None)
     cage = io.load_cage(args.cage)
     if cage.dim != points.shape[1]:
@@ -269,12 +276,17 @@ def cmd_weights(args):
                          f"{want}")
     for note in cage.notes:
         _say(args, f"note: {note}")
-    t_inside = time.perf_counter()
-    inside = inside_mask(points, cage.vertices, cage.cage_faces)
-    inside_s = time.perf_counter() - t_inside
-    if points.shape[1] == 3:
-        _refuse_unusable_cage(points, cage, inside, args)
-    elif not inside.any():
+    # In 3D the coordinate kernels find which points are inside on the way; a separate
+    # inside test runs first only where the cage has other problems to report with it.
+    inside, inside_s = None, None
+    if points.shape[1] == 2 or check_cage(cage.vertices, cage.faces)["problems"]:
+        t_inside = time.perf_counter()
+        inside = inside_mask(points, cage.vertices, cage.cage_faces)
+        inside_s = time.perf_counter() - t_inside
+    if points.shape[1] == 3 and inside is not None:
+        _refuse_unusable_cage(check_cage(cage.vertices, cage.faces, points, clearance=False,
+                                         inside=inside)["problems"], args)
+    elif points.shape[1] == 2 and not inside.any():
         _refuse_polygon_outside(cage, args.cage, meta["image_size"])
     meta["cage"] = str(Path(args.cage).resolve())
     if points.shape[1] == 3:
@@ -288,12 +300,16 @@ def cmd_weights(args):
     finally:
         if bar is not None:
             bar.close()
+    q = w.meta["quality"]
+    if w.dim == 3 and inside is None and q["points_outside"]:
+        _refuse_unusable_cage([outside_problem(q["points_outside"], w.n_points,
+                                               q["first_outside"][0])], args)
     if w.dim == 3:
         w.model_faces = faces.astype(np.int32)
-    w.meta["timings"]["inside_test_s"] = inside_s
+    if inside_s is not None:
+        w.meta["timings"]["inside_test_s"] = inside_s
     w.meta["timings"]["total_s"] = time.perf_counter() - t0
     io.save_weights(out, w)
-    q = w.meta["quality"]
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
@@ -452,13 +468,10 @@ def cmd_polygon(args):
     return 0
 
 
-def _refuse_unusable_cage(points, cage, inside, args):
-    """Stop `weights` on a 3D cage that intersects itself or leaves model vertices outside
-    (``load_cage`` has refused open and non-manifold ones), unless ``--force``."""
-    from .cage import check_cage
-
-    problems = check_cage(cage.vertices, cage.faces, points, clearance=False,
-                          inside=inside)["problems"]
+def _refuse_unusable_cage(problems, args):
+    """Stop `weights` on a 3D cage with ``problems`` (``check_cage``'s: it intersects itself
+    or leaves model vertices outside; ``load_cage`` has refused open and non-manifold ones),
+    unless ``--force``."""
     if not problems:
         return
     if args.force:

@@ -87,7 +87,7 @@ from precompute.cagetables import (bounding_box, check_cage_3d, check_points, ch
 from precompute.numerics import (JIT, LANES, block_range, fast_atan2, lane_blocks, lane_offsets,
                                  load_lanes, log_inplace, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
-from precompute.winding import polygon_orientation
+from precompute.winding import polygon_orientation, winding_number_3d
 
 __all__ = [
     "green_2d",
@@ -153,7 +153,8 @@ def _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign,
     EL : (E, LANES) out: the edge integrals; LM, LX : (E, LANES) int64 scratch
     FW : (K, 5, LANES) out per live face: its three phi terms, psi, the solid angle
     acc : (M, LANES) out: phi
-    lane : (3, LANES) out: nearest vertex distance, least on-edge margin, 4 pi winding
+    lane : (4, LANES) out: nearest vertex distance, least on-edge margin, 4 pi winding,
+        least distance to a face plane
     """
     m = V.shape[0]
     nl = X.shape[1]  # LANES; a run-time trip count keeps LLVM from unrolling instead
@@ -241,6 +242,14 @@ def _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign,
     for f in live:
         for l in range(nl):
             lane[2, l] += FW[f, 4, l]
+    for l in range(nl):
+        lane[3, l] = np.inf
+    for f in live:
+        i0 = F[f, 0]
+        nx, ny, nz = geo[f, _N], geo[f, _N + 1], geo[f, _N + 2]
+        for l in range(nl):
+            d = nx * VA[i0, 0, l] + ny * VA[i0, 1, l] + nz * VA[i0, 2, l]
+            lane[3, l] = min(lane[3, l], abs(d))
 
 
 @njit(**JIT)
@@ -323,7 +332,7 @@ def _exterior_3d(l, px, py, pz, V, F, geo, live, VA, phi, psi):
 
 @njit(parallel=True, **JIT)
 def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, snap, blocks,
-                     phi, psi):
+                     phi, psi, wn):
     m = V.shape[0]
     n_edges = edges.shape[0]
     n_groups = (P.shape[0] + LANES - 1) // LANES
@@ -336,7 +345,7 @@ def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, s
         LX = np.empty((n_edges, LANES), dtype=np.int64)
         FW = np.zeros((F.shape[0], 5, LANES))  # rows of degenerate faces stay 0
         acc = np.empty((m, LANES))
-        lane = np.empty((3, LANES))
+        lane = np.empty((4, LANES))
         first, last = block_range(blk, blocks, n_groups)
         for grp in range(first, last):
             lo, hi = load_lanes(P, grp, X)
@@ -344,6 +353,9 @@ def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, s
                             VA, ED, EL, LM, LX, FW, acc, lane)
             for l in range(hi - lo):
                 p = lo + l
+                # on a face plane the sign of the solid angle hangs on rounding: the
+                # caller takes the direct value there
+                wn[p] = lane[2, l] / (4.0 * np.pi) if lane[3, l] > snap else np.nan
                 for i in range(m):
                     phi[p, i] = acc[i, l]
                 for f in range(F.shape[0]):
@@ -355,7 +367,7 @@ def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, s
                                  psi[p])
 
 
-def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
+def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None, winding=None):
     """Green coordinates of points with respect to a closed, outward oriented triangle cage.
 
     Parameters
@@ -368,6 +380,10 @@ def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
         Advanced by the number of points finished.
     chunk : int or None
         Points per chunk (default ``DEFAULT_CHUNK``).
+    winding : (N,) float64 array or None
+        Filled with the generalized winding number of each point, from the solid angles
+        the kernel sums anyway (degenerate faces, which subtend none, left out); within
+        the snap distance of a face plane, ``winding.winding_number_3d``'s value.
 
     Returns
     -------
@@ -386,9 +402,14 @@ def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
     snap = _SNAP * bounding_box(V)[1]
     phi = np.empty((P.shape[0], V.shape[0]))
     psi = np.empty((P.shape[0], F.shape[0]))
+    wn = np.empty(P.shape[0]) if winding is None else winding
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _green_3d_kernel(P[sl], V, F, geo, live, edges, lengths, face_edge, face_sign, snap,
-                         lane_blocks(sl.stop - sl.start), phi[sl], psi[sl])
+                         lane_blocks(sl.stop - sl.start), phi[sl], psi[sl], wn[sl])
+    if winding is not None:
+        near = ~np.isfinite(winding)
+        if near.any():
+            winding[near] = winding_number_3d(P[near], V, F)
     return phi, psi
 
 

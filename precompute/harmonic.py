@@ -430,7 +430,7 @@ def _clip_negative(W, tol):
     return int(rows.size)
 
 
-def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit):
+def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit, outside=None):
     timings = {}
     t_start = t0 = time.perf_counter()
     dim = Q_world.shape[1]
@@ -492,6 +492,8 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit):
     W[interp.linear_cut] = Wb
     if interp.outside.any():
         W[interp.outside] = _outside_extension(points[interp.outside], Q_world, faces)
+    if outside is not None:
+        outside[:] = interp.outside
     inside_pts = ~interp.outside
     info = {
         "method": "harmonic",
@@ -568,7 +570,7 @@ def _check_extent(V):
 
 
 def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progress=None,
-                tol=DEFAULT_TOL, memory_limit=None):
+                tol=DEFAULT_TOL, memory_limit=None, outside=None):
     """Harmonic coordinates of points with respect to a closed triangle cage.
 
     Parameters
@@ -587,6 +589,9 @@ def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progres
     memory_limit : int or None
         Bytes the solve may use; default the machine's (or cgroup's) memory. A grid whose
         estimate exceeds it raises InputError before anything is allocated.
+    outside : (N,) bool array or None
+        Filled with which points lie outside the cage, as the solve classifies them: from
+        the grid's cut edges, the winding number only for points in cells the cage cuts.
 
     Returns
     -------
@@ -603,7 +608,7 @@ def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progres
     if F.min() < 0 or F.max() >= V.shape[0]:
         raise InputError("cage_faces: a face refers to a vertex the cage does not have")
     _check_extent(V)
-    return _harmonic(P, V, F, grid, progress, float(tol), memory_limit)
+    return _harmonic(P, V, F, grid, progress, float(tol), memory_limit, outside)
 
 
 def harmonic_2d(points, polygon, *, grid=DEFAULT_GRID_2D, progress=None, tol=DEFAULT_TOL,

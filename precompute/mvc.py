@@ -76,9 +76,10 @@ from numba import njit, prange
 
 from precompute.cagetables import (bounding_box, check_cage_3d, check_points, check_polygon,
                                    edge_tables, face_normals, polygon_edges)
-from precompute.numerics import (JIT, LANES, atan2_nonneg, block_range, lane_blocks, load_lanes,
-                                 n_blocks, triangle_dist2)
+from precompute.numerics import (JIT, LANES, atan2_nonneg, block_range, fast_atan2, lane_blocks,
+                                 load_lanes, n_blocks, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
+from precompute.winding import winding_number_3d
 
 __all__ = ["mvc_2d", "mvc_3d"]
 
@@ -139,7 +140,7 @@ def _near_faces_3d(x, y, z, V, F, N, snap, row, w0, w1, w2, keep, dist):
 
 
 @njit(**JIT)
-def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
+def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out, wn,
                   VU, EO, FW, acc, lane, dist):
     """Mean value coordinates of up to ``LANES`` points at once.
 
@@ -150,14 +151,16 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
     X : (3, LANES) float64, the points relative to the cage centre (unused lanes
         repeat a point)
     out : (n, M) float64, n <= LANES, the rows to fill
+    wn : (n,) float64 out: the generalized winding number of each point; NaN for a
+        point on a vertex or near a face plane (a robust case)
     VU : (M, 4, LANES) scratch: u, |s| per vertex
-    EO : (E, 5, LANES) scratch: unit normal of the plane through the point and the
-        edge, theta / 2, ``|s_a x s_b|`` per edge
+    EO : (E, 6, LANES) scratch: unit normal of the plane through the point and the
+        edge, theta / 2, ``|s_a x s_b|``, ``u_a . u_b`` per edge
     face_edge, face_sign : (K, 3) ``cagetables.edge_tables``: side ``k + 1`` is
         the edge opposite corner ``k``
     FW : (K, 4, LANES) scratch: the three corner weights per face, and whether they
         count (> 0: plane margin, kept; <= 0: near the plane, settled by ``_near_faces_3d``)
-    acc : (M, LANES), lane : (3, LANES), dist : (K,) scratch
+    acc : (M, LANES), lane : (4, LANES), dist : (K,) scratch
     """
     m = V.shape[0]
     n_faces = F.shape[0]
@@ -188,6 +191,7 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
             EO[e, 2, l] = (mx * py - my * px) * inv
             EO[e, 3, l] = atan2_nonneg(lm, lp)
             EO[e, 4, l] = 0.5 * lm * lp * VU[a, 3, l] * VU[b, 3, l]
+            EO[e, 5, l] = 0.25 * (lp * lp - lm * lm)
 
     for f in range(n_faces):
         i0 = F[f, 0]
@@ -217,6 +221,21 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
             FW[f, 1, l] = w1
             FW[f, 2, l] = w2
 
+    # The winding number from the same tables: half each face's solid angle is
+    # atan2(det[u_0, u_1, u_2], 1 + u_0.u_1 + u_1.u_2 + u_2.u_0) (Van Oosterom and
+    # Strackee), with det = (s_0 . N) / (|s_0||s_1||s_2|).
+    lane[3, :] = 0.0
+    for f in range(n_faces):
+        i0, i1, i2 = F[f, 0], F[f, 1], F[f, 2]
+        e0, e1, e2 = face_edge[f, 0], face_edge[f, 1], face_edge[f, 2]
+        nx, ny, nz = N[f, 0], N[f, 1], N[f, 2]
+        for l in range(LANES):
+            side = VU[i0, 0, l] * nx + VU[i0, 1, l] * ny + VU[i0, 2, l] * nz
+            det = side / (VU[i1, 3, l] * VU[i2, 3, l])
+            lane[3, l] += fast_atan2(det, 1.0 + EO[e0, 5, l] + EO[e1, 5, l] + EO[e2, 5, l])
+    for l in range(out.shape[0]):
+        wn[l] = lane[3, l] / (2.0 * np.pi)
+
     # Rare robust cases (on a vertex, near a face plane) one point at a time.
     # per point: nearest vertex distance, least plane margin, settled (row written)
     lane[:2, :] = np.inf
@@ -232,6 +251,8 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
             FW[f, 3, l] = margin  # > 0: the face is kept as computed
             lane[1, l] = min(lane[1, l], margin)
     for l in range(out.shape[0]):
+        if lane[0, l] <= snap or lane[1, l] <= 0.0:
+            wn[l] = np.nan  # on or next to a face plane: the caller takes the direct value
         if lane[0, l] <= snap:
             out[l, :] = 0.0
             out[l, np.argmin(VU[:, 3, l])] = 1.0
@@ -259,15 +280,15 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
 
 @njit(parallel=True, **JIT)
 def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, snap, blocks,
-                   out):
+                   out, wn):
     n_groups = (P.shape[0] + LANES - 1) // LANES
     for blk in prange(blocks):
         X = np.empty((3, LANES))
         VU = np.empty((V.shape[0], 4, LANES))
-        EO = np.empty((edges.shape[0], 5, LANES))
+        EO = np.empty((edges.shape[0], 6, LANES))
         FW = np.empty((F.shape[0], 4, LANES))
         acc = np.empty((V.shape[0], LANES))
-        lane = np.empty((3, LANES))
+        lane = np.empty((4, LANES))
         dist = np.empty(F.shape[0])
         first, last = block_range(blk, blocks, n_groups)
         for grp in range(first, last):
@@ -276,10 +297,10 @@ def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, sn
                 for l in range(LANES):
                     X[c, l] -= center[c]
             _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out[lo:hi],
-                          VU, EO, FW, acc, lane, dist)
+                          wn[lo:hi], VU, EO, FW, acc, lane, dist)
 
 
-def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
+def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None, winding=None):
     """Mean value coordinates of points with respect to a closed triangle cage.
 
     Parameters
@@ -294,6 +315,10 @@ def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
         Advanced by the number of points finished.
     chunk : int or None
         Points per chunk (default ``DEFAULT_CHUNK``).
+    winding : (N,) float64 array or None
+        Filled with the generalized winding number of each point (as
+        ``winding.winding_number_3d`` gives it), computed on the way for a fraction of
+        the coordinates' cost.
 
     Returns
     -------
@@ -309,9 +334,16 @@ def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
     faces, normals, edges, face_edge, face_sign = _cage_tables_3d(Vc, F)
     near_thr = NEAR_PLANE * np.linalg.norm(normals, axis=1)
     out = np.empty((P.shape[0], V.shape[0]))
+    wn = np.empty(P.shape[0]) if winding is None else winding
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _mvc_kernel_3d(P[sl], center, Vc, faces, normals, near_thr, edges, face_edge, face_sign,
-                       SNAP * diag, lane_blocks(sl.stop - sl.start), out[sl])
+                       SNAP * diag, lane_blocks(sl.stop - sl.start), out[sl], wn[sl])
+    if winding is not None:
+        # on or next to the cage the value hangs on rounding: take the one of
+        # winding_number_3d, the same formula evaluated directly
+        near = ~np.isfinite(winding)
+        if near.any():
+            winding[near] = winding_number_3d(P[near], V, F)
     return out
 
 

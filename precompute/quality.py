@@ -4,95 +4,23 @@ Per point: partition of unity |sum w - 1|, linear reproduction |p'(rest cage) - 
 this is the identity sum phi v + sum psi n = p), the minimum weight; and how many points
 lie outside the cage. Figures are relative to the cage's bounding-box diagonal.
 
-The per-point figures come from one compiled pass over the weight rows, in parallel
-blocks, so the report costs a read of the matrix and no full-size float64 copy of it;
-``store_and_report`` also writes the stored (rounded) copy in that same pass.
+The per-point figures come from one compiled pass over the weight rows
+(``precompute.rowfigures``), so the report costs a read of the matrix and no full-size
+float64 copy of it; ``store_and_report`` also writes the stored (rounded) copy in that same
+pass. The kernels are imported on first use: ``info`` and ``format_report`` need no compiler.
 """
 import numpy as np
-from numba import njit, prange
 
 from .deform import scaled_normals
-from .numerics import JIT, block_range, n_blocks
 
-# columns of the per-point figures: the weight sum, the minimum weight, p'(rest cage)
-_SUM, _MIN, _POS = 0, 1, 2
+# columns of the per-point figures (``precompute.rowfigures``): the weight sum, the minimum
+# weight, p'(rest cage) from POS on
+SUM, MIN, POS = 0, 1, 2
 
 
 def cage_size(cage_vertices):
     """Bounding-box diagonal of the cage: the length every error is relative to."""
     return float(np.linalg.norm(np.ptp(cage_vertices, axis=0))) or 1.0
-
-
-@njit(inline="always", **JIT)
-def _row(W, i, V):
-    """Row ``i`` of ``W`` (weights of the rows of ``V``, (M, 3)): its sum, its minimum and
-    sum_j W[i, j] V[j] (three values)."""
-    s, low, x, y, z = 0.0, np.inf, 0.0, 0.0, 0.0
-    for j in range(W.shape[1]):
-        w = np.float64(W[i, j])
-        s += w
-        low = min(low, w)
-        x += w * V[j, 0]
-        y += w * V[j, 1]
-        z += w * V[j, 2]
-    return s, low, x, y, z
-
-
-@njit(inline="always", **JIT)
-def _put_row(W, FW, i, V, NRM, out):
-    """``out[i]`` = the figures of vertex weights ``W[i]`` and face weights ``FW[i]``; the
-    face terms add to p' only."""
-    s, low, x, y, z = _row(W, i, V)
-    _, _, fx, fy, fz = _row(FW, i, NRM)
-    out[i, _SUM], out[i, _MIN] = s, low
-    out[i, _POS], out[i, _POS + 1], out[i, _POS + 2] = x + fx, y + fy, z + fz
-
-
-@njit(parallel=True, **JIT)
-def _dense_figures(W, FW, V, NRM, blocks, out):
-    """Per row ``i``: out[i] = (sum_j W[i, j], min_j W[i, j], sum_j W[i, j] V[j] +
-    sum_k FW[i, k] NRM[k]). ``V``, ``NRM`` : (M, 3), (F, 3); ``FW`` may have 0 columns."""
-    n = W.shape[0]
-    for blk in prange(blocks):
-        lo, hi = block_range(blk, blocks, n)
-        for i in range(lo, hi):
-            _put_row(W, FW, i, V, NRM, out)
-
-
-@njit(parallel=True, **JIT)
-def _rounded_figures(W, FW, V, NRM, S, SF, blocks, out, out_stored):
-    """``_dense_figures`` of ``W`` (into ``out``) and of ``W`` rounded to the dtype of ``S``
-    (into ``out_stored``), writing the rounded copies ``S`` of ``W`` and ``SF`` of ``FW``.
-    The row is read again from cache, not from memory."""
-    n = W.shape[0]
-    for blk in prange(blocks):
-        lo, hi = block_range(blk, blocks, n)
-        for i in range(lo, hi):
-            S[i, :] = W[i, :]
-            SF[i, :] = FW[i, :]
-            _put_row(W, FW, i, V, NRM, out)
-            _put_row(S, SF, i, V, NRM, out_stored)
-
-
-@njit(parallel=True, **JIT)
-def _sparse_figures(index, value, FW, V, NRM, blocks, out):
-    """``_dense_figures`` of the sparse rows: ``value[i, k]`` on cage vertex ``index[i, k]``."""
-    n = index.shape[0]
-    for blk in prange(blocks):
-        lo, hi = block_range(blk, blocks, n)
-        for i in range(lo, hi):
-            s, low, x, y, z = 0.0, np.inf, 0.0, 0.0, 0.0
-            for k in range(index.shape[1]):
-                w = np.float64(value[i, k])
-                j = index[i, k]
-                s += w
-                low = min(low, w)
-                x += w * V[j, 0]
-                y += w * V[j, 1]
-                z += w * V[j, 2]
-            _, _, fx, fy, fz = _row(FW, i, NRM)
-            out[i, _SUM], out[i, _MIN] = s, low
-            out[i, _POS], out[i, _POS + 1], out[i, _POS + 2] = x + fx, y + fy, z + fz
 
 
 def _as_3d(a):
@@ -126,13 +54,16 @@ def point_figures(w):
     (N, 5) float64: the weight sum, the minimum weight, and p'(rest cage) (x, y, z; z = 0
     in 2D)
     """
+    from .numerics import n_blocks
+    from .rowfigures import dense_figures, sparse_figures
+
     V = _as_3d(w.cage_vertices)
     out = np.empty((w.n_points, 5))
     if w.sparse:
-        _sparse_figures(w.vertex_index, w.vertex_value, _face_weights(w), V, _rest_normals(w),
+        sparse_figures(w.vertex_index, w.vertex_value, _face_weights(w), V, _rest_normals(w),
                         n_blocks(w.n_points), out)
     else:
-        _dense_figures(w.vertex_weights, _face_weights(w), V, _rest_normals(w),
+        dense_figures(w.vertex_weights, _face_weights(w), V, _rest_normals(w),
                        n_blocks(w.n_points), out)
     return out
 
@@ -155,12 +86,12 @@ def summarise(figures, points, cage_vertices, mask=None):
         mask = np.asarray(mask, bool)
         figures, points = figures[mask], points[mask]
     dim = points.shape[1]
-    reproduction = np.linalg.norm(figures[:, _POS:_POS + dim] - points, axis=1)
+    reproduction = np.linalg.norm(figures[:, POS:POS + dim] - points, axis=1)
     reproduction /= cage_size(cage_vertices)
     return {
-        "partition_of_unity": _stats(np.abs(figures[:, _SUM] - 1.0)),
+        "partition_of_unity": _stats(np.abs(figures[:, SUM] - 1.0)),
         "reproduction_rel": _stats(reproduction),
-        "min_weight": float(figures[:, _MIN].min()) if len(figures) else 0.0,
+        "min_weight": float(figures[:, MIN].min()) if len(figures) else 0.0,
         "points": int(len(figures)),
     }
 
@@ -230,6 +161,9 @@ def store_and_report(w_exact, dtype, inside):
     face_weights : (N, F) ``dtype`` or None
     report : dict, equal to ``report(w_exact, stored, inside)``
     """
+    from .numerics import n_blocks
+    from .rowfigures import rounded_figures
+
     dtype = np.dtype(dtype)
     vw, fw = w_exact.vertex_weights, w_exact.face_weights
     if vw.dtype == dtype and (fw is None or fw.dtype == dtype):
@@ -239,7 +173,7 @@ def store_and_report(w_exact, dtype, inside):
     stored_fw = np.empty(fw_in.shape, dtype)
     exact = np.empty((w_exact.n_points, 5))
     stored = np.empty_like(exact)
-    _rounded_figures(vw, fw_in, _as_3d(w_exact.cage_vertices), _rest_normals(w_exact),
+    rounded_figures(vw, fw_in, _as_3d(w_exact.cage_vertices), _rest_normals(w_exact),
                      stored_vw, stored_fw, n_blocks(w_exact.n_points), exact, stored)
     q = _assemble(exact, stored, w_exact.points, w_exact.cage_vertices, inside)
     return stored_vw, (None if fw is None else stored_fw), q

@@ -226,13 +226,16 @@ def test_check_cage_polygon(tmp_path, capsys):
     assert "usable: NO" in captured.out and "intersects itself" in captured.err
 
 
-@pytest.mark.parametrize("defect", ["intersecting", "outside"])
-def test_weights_refuses_unless_forced(defect, tmp_path, capsys):
+@pytest.mark.parametrize("defect, method", [("intersecting", "mvc"), ("outside", "mvc"),
+                                            ("outside", "green"), ("outside", "harmonic")])
+def test_weights_refuses_unless_forced(defect, method, tmp_path, capsys):
+    """Each method finds the points outside with its coordinates; the refusal is the same."""
     model_path, _ = pair_paths("bar")
     v, f = _bad_cages()[defect]
     cage = _write(tmp_path / "c.obj", v, f)
     out = tmp_path / "w.npz"
-    args = ["weights", str(model_path), cage, "-m", "mvc", "-o", str(out), "--quiet"]
+    args = ["weights", str(model_path), cage, "-m", method, "-o", str(out), "--quiet",
+            *(["--grid", "16"] if method == "harmonic" else [])]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "not a usable cage" in err and MESSAGES[defect] in err and "--force" in err

@@ -62,3 +62,35 @@ def test_winding_2d_non_convex_and_orientation():
     on_edge = np.array([[1.5, 0.0], [2.0, 2.0]])
     for P in (U, U[::-1].copy()):
         np.testing.assert_allclose(winding_number_2d(on_edge, P), [1.0, 1.0], atol=TOL)
+
+
+def _bumpy_cage():
+    """A closed, outward, non-convex cage: an icosphere with its vertices pushed in and out."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(2)
+    rng = np.random.default_rng(3)
+    V = sphere.vertices * rng.uniform(0.6, 1.2, len(sphere.vertices))[:, None]
+    return V, np.asarray(sphere.faces)
+
+
+@pytest.mark.parametrize("kernel", ["mvc", "green"])
+def test_kernels_give_the_winding_number_on_the_way(kernel):
+    from precompute.green import green_3d
+    from precompute.mvc import mvc_3d
+
+    V, F = _bumpy_cage()
+    rng = np.random.default_rng(4)
+    off = rng.uniform(-1.5, 1.5, (2000, 3))
+    on = np.vstack([V, V[F].mean(axis=1), 0.5 * (V[F[:, 0]] + V[F[:, 1]])])
+    compute = {"mvc": mvc_3d, "green": green_3d}[kernel]
+    for points, exact in ((off, False), (on, True)):
+        got = np.full(len(points), np.nan)
+        compute(points, V, F, winding=got, chunk=700)
+        want = winding_number_3d(points, V, F)
+        if exact:  # on the cage the value hangs on rounding: the same as the direct one
+            np.testing.assert_array_equal(got, want)
+        else:
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    inside = np.abs(want) > 0.5
+    assert 0 < inside.sum() < len(inside)
