@@ -1,15 +1,27 @@
 """Binding a model to a cage: compute one coordinate family, check it, package it.
 
 This is what ``precompute weights`` runs; tests and the viewer call it directly.
+
+A sparse bind (``sparse=K``) streams: each chunk of points is computed densely, cut to
+its K largest weights, corrected so that partition of unity and linear precision hold
+again (``precompute.correction``; non-negative for harmonic coordinates), and reported
+on; only the (N, K) rows are kept. Harmonic coordinates solve for all points at once,
+so their dense rows exist before they are cut.
 """
 import time
 
 import numpy as np
 
 from . import __version__
+from .correction import green_offset, top_k
+from .deform import deform
 from .errors import InputError
 from .io import Weights
-from .quality import report, store_and_report
+from .progress import DEFAULT_CHUNK, iter_chunks
+from .quality import (PERTURBATION_AMPLITUDE, error_stats, merge_summaries, point_figures,
+                      smooth_perturbation, store_and_report, summarise)
+
+STREAM_BYTES = 64 * 2**20  # dense float64 rows a sparse bind holds at a time
 
 
 def sparsify(dense, k):
@@ -87,6 +99,122 @@ def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None,
     raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
 
 
+def _dense_chunks(method, points, cage, grid, progress, info, timings):
+    """Yield ``(slice, vertex_weights (c, M) float64, face_weights (c, F) or None)``
+    covering the points, at most ``STREAM_BYTES`` of dense rows at a time."""
+    n, m = points.shape[0], len(cage.vertices)
+    n_faces = 0 if method != "green" else (m if cage.dim == 2 else len(cage.cage_faces))
+    chunk = int(np.clip(STREAM_BYTES // (8 * (m + n_faces)), 256, DEFAULT_CHUNK))
+    if method == "harmonic":
+        t0 = time.perf_counter()
+        vw, _, solve_info = compute_coordinates(method, points, cage.vertices,
+                                                cage.cage_faces, grid=grid, progress=progress)
+        info.update(solve_info)
+        timings["coordinates_s"] = time.perf_counter() - t0
+        for sl in iter_chunks(n, chunk):
+            yield sl, vw[sl], None
+        return
+    timings["coordinates_s"] = 0.0
+    for sl in iter_chunks(n, chunk):
+        t0 = time.perf_counter()
+        vw, fw, _ = compute_coordinates(method, points[sl], cage.vertices, cage.cage_faces,
+                                        progress=progress)
+        timings["coordinates_s"] += time.perf_counter() - t0
+        yield sl, vw, fw
+
+
+def _truncate(vw, cage_vertices, points, k, positive, offset):
+    """``top_k`` with a per-row ``positive`` (N,) bool: index, value, failed."""
+    n = len(vw)
+    k = min(k, vw.shape[1])
+    index, value = np.empty((n, k), np.int32), np.empty((n, k))
+    failed = np.zeros(n, bool)
+    for flag in (True, False):
+        rows = np.flatnonzero(positive == flag)
+        if rows.size:
+            index[rows], value[rows], failed[rows] = top_k(
+                vw[rows], cage_vertices, points[rows], k, positive=flag,
+                offset=None if offset is None else offset[rows])
+    return index, value, failed
+
+
+def bind_sparse(method, points, cage, k, *, grid=None, dtype=np.float32, progress=None,
+                inside, timings):
+    """The streamed sparse bind: compute, cut to ``k``, correct and report chunk by chunk.
+
+    Rows are corrected to exact partition of unity and linear precision (Green: with the
+    stored face term); harmonic rows of points inside the cage stay non-negative.
+
+    Returns
+    -------
+    stored : Weights with ``vertex_index`` (N, K') int32, ``vertex_value`` (N, K') ``dtype``
+        (K' = min(k, M)) and, for Green, ``face_weights`` (N, F) ``dtype``
+    info : dict, solver details
+    quality : dict, the report: ``exact`` (dense float64), ``truncated`` (the K largest
+        weights renormalised, before correction), ``stored`` (as written), ``deformation``
+        (stored against dense under ``smooth_perturbation`` of the cage), ``correction``
+    """
+    V, faces = cage.vertices, cage.cage_faces
+    n, m = points.shape[0], len(V)
+    kk = min(k, m)
+    index = np.empty((n, kk), np.int32)
+    value = np.empty((n, kk), dtype)
+    face_weights = None
+    moved = smooth_perturbation(V)
+    info = {}
+    parts = {name: [] for name in ("exact", "outside", "truncated", "stored", "deformation")}
+    failed_in = failed_out = 0
+    timings["correction_s"] = timings["quality_s"] = 0.0
+    for sl, vw, fw in _dense_chunks(method, points, cage, grid, progress, info, timings):
+        t0 = time.perf_counter()
+        P, ins = points[sl], inside[sl]
+        offset = None
+        if fw is not None:
+            if face_weights is None:
+                face_weights = np.empty((n, fw.shape[1]), dtype)
+            face_weights[sl] = fw
+            offset = green_offset(face_weights[sl], V, faces)
+        positive = ins if method == "harmonic" else np.zeros(len(P), bool)
+        idx, val, failed = _truncate(vw, V, P, kk, positive, offset)
+        index[sl], value[sl] = idx, val
+        failed_in += int(failed[ins].sum())
+        failed_out += int(failed[~ins].sum())
+        timings["correction_s"] += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        stored_fw = None if face_weights is None else face_weights[sl]
+        exact = Weights(method, P, V, faces, vertex_weights=vw, face_weights=fw)
+        fig = point_figures(exact)
+        parts["exact"].append(summarise(fig, P, V, ins))
+        parts["outside"].append(summarise(fig, P, V, ~ins))
+        cut_idx, cut_val = sparsify(vw, kk)
+        cut = Weights(method, P, V, faces, vertex_index=cut_idx, vertex_value=cut_val,
+                      face_weights=stored_fw)
+        parts["truncated"].append(summarise(point_figures(cut), P, V, ins))
+        kept = Weights(method, P, V, faces, vertex_index=index[sl], vertex_value=value[sl],
+                       face_weights=stored_fw)
+        parts["stored"].append(summarise(point_figures(kept), P, V, ins))
+        gap = np.linalg.norm(deform(kept, moved) - deform(exact, moved), axis=1)
+        parts["deformation"].append(error_stats(gap[ins], V))
+        timings["quality_s"] += time.perf_counter() - t0
+    n_out = int((~inside).sum())
+    quality = {
+        "points_outside": n_out,
+        "exact": merge_summaries(parts["exact"]),
+        "truncated": merge_summaries(parts["truncated"]),
+        "stored": merge_summaries(parts["stored"]),
+        "deformation": {**merge_summaries(parts["deformation"]),
+                        "perturbation_rel": PERTURBATION_AMPLITUDE},
+        "correction": {"k": kk, "positive": method == "harmonic",
+                       "failed_inside": failed_in, "failed_outside": failed_out},
+    }
+    if n_out:
+        quality["outside_points"] = merge_summaries(parts["outside"])
+        quality["first_outside"] = [int(i) for i in np.flatnonzero(~inside)[:5]]
+    stored = Weights(method, points, V, faces, vertex_index=index, vertex_value=value,
+                     face_weights=face_weights)
+    return stored, info, quality
+
+
 def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, progress=None,
          meta=None, inside=None):
     """Compute the weights of ``points`` against ``cage`` and their quality report.
@@ -97,7 +225,8 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     points : (N, dim) float64
     cage : precompute.io.Cage
     grid : int, optional; harmonic grid resolution
-    sparse : int, optional; keep the top-K vertex weights per point
+    sparse : int >= 1, optional; keep K vertex weights per point, corrected to be exact
+        (``bind_sparse``)
     dtype : numpy float dtype the weights are stored in
     meta : dict, optional; merged into the file's meta (sources, 2D grid layout)
     inside : (N,) bool, optional; ``inside_mask`` of the points, when the caller has it
@@ -115,26 +244,24 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     if inside is None:
         inside = inside_mask(points, cage.vertices, faces)
         timings["inside_test_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                       progress=progress)
-    timings["coordinates_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
-                    face_weights=fw)
-    if sparse:
-        if sparse < 1:
-            raise InputError(f"--sparse {sparse}: K must be at least 1")
-        stored = Weights(method, points, cage.vertices, faces,
-                         face_weights=None if fw is None else fw.astype(dtype, copy=False))
-        index, value = sparsify(vw, int(sparse))
-        stored.vertex_index, stored.vertex_value = index, value.astype(dtype, copy=False)
-        quality = report(exact, stored, inside)
+    if sparse is not None:
+        if isinstance(sparse, bool) or int(sparse) != sparse or sparse < 1:
+            raise InputError(f"--sparse {sparse}: K must be a whole number of at least 1")
+        stored, info, quality = bind_sparse(method, points, cage, int(sparse), grid=grid,
+                                            dtype=dtype, progress=progress, inside=inside,
+                                            timings=timings)
     else:
+        t0 = time.perf_counter()
+        vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
+                                           progress=progress)
+        timings["coordinates_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
+                        face_weights=fw)
         stored_vw, stored_fw, quality = store_and_report(exact, dtype, inside)
         stored = Weights(method, points, cage.vertices, faces, vertex_weights=stored_vw,
                          face_weights=stored_fw)
-    timings["quality_s"] = time.perf_counter() - t0
+        timings["quality_s"] = time.perf_counter() - t0
     stored.meta = {
         "package_version": __version__,
         "parameters": {"method": method, "grid": grid, "sparse": sparse,

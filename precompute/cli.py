@@ -49,7 +49,8 @@ def build_parser():
                    "harmonic solves on its own 256-cell grid); harmonic 3D: solve grid "
                    "cells along the cage's longest side (default 64)")
     p.add_argument("--sparse", type=int, default=None, metavar="K",
-                   help="store only the K largest weights per point (renormalised)")
+                   help="store K weights per point: the largest, corrected so that the rest pose "
+                   "stays exact (harmonic: non-negative)")
     p.add_argument("--dtype", choices=["float32", "float64"], default="float32",
                    help="storage precision of the weights (computed in float64; default "
                    "float32, what the GPU reads)")
@@ -247,7 +248,7 @@ def cmd_weights(args):
     from . import io
     from .bind import bind, inside_mask
     from .progress import make_bar
-    from .quality import format_report
+    from .quality import format_report, sparse_warnings
 
     if args.threads is not None:
         import numba
@@ -297,6 +298,8 @@ def cmd_weights(args):
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
+    for warning in sparse_warnings(q):
+        print(f"warning: {args.output}: {warning}", file=sys.stderr)
     if q["points_outside"] and w.dim == 2:
         _say(args, f"note: {q['points_outside']} of {w.n_points} grid points lie outside the "
              "polygon; the image there is left out of the warp")

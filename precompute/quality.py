@@ -245,17 +245,107 @@ def store_and_report(w_exact, dtype, inside):
     return stored_vw, (None if fw is None else stored_fw), q
 
 
+def merge_summaries(parts):
+    """One ``summarise`` dict from those of disjoint blocks of points (a streamed bind).
+
+    Parameters
+    ----------
+    parts : list of dicts from ``summarise`` (or ``error_stats``)
+    """
+    total = sum(p["points"] for p in parts)
+    out = {"points": int(total)}
+    for key in ("partition_of_unity", "reproduction_rel", "error_rel"):
+        if key in parts[0]:
+            out[key] = {
+                "max": max(p[key]["max"] for p in parts),
+                "mean": (sum(p[key]["mean"] * p["points"] for p in parts) / total
+                         if total else 0.0)}
+    if "min_weight" in parts[0]:
+        counted = [p["min_weight"] for p in parts if p["points"]]
+        out["min_weight"] = min(counted) if counted else 0.0
+    return out
+
+
+def error_stats(error, cage_vertices):
+    """``{"error_rel": {max, mean}, "points"}`` of per-point distances (N,), relative to
+    the cage's bounding-box diagonal."""
+    error = np.asarray(error, np.float64) / cage_size(cage_vertices)
+    return {"error_rel": _stats(error), "points": int(error.size)}
+
+
+# The deformation check moves every cage vertex by a smooth random field: a few
+# sinusoids with wavelengths of one to two cage diagonals, this amplitude (of the diagonal).
+PERTURBATION_AMPLITUDE = 0.1
+PERTURBATION_SEED = 20240613
+# a sparse bind whose deformation check exceeds this (of the diagonal) warns: larger K
+DEFORMATION_WARN = 0.01
+
+
+def smooth_perturbation(cage_vertices, amplitude=PERTURBATION_AMPLITUDE,
+                        seed=PERTURBATION_SEED):
+    """The cage moved by a smooth, seeded random displacement field.
+
+    Parameters
+    ----------
+    cage_vertices : (M, dim) float64
+
+    Returns
+    -------
+    (M, dim) float64, each vertex moved by at most ``amplitude`` cage diagonals
+    """
+    V = np.asarray(cage_vertices, np.float64)
+    dim = V.shape[1]
+    size = cage_size(V)
+    rng = np.random.default_rng(seed)
+    n_waves = 4
+    directions = rng.normal(size=(n_waves, dim))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    wavelength = size * rng.uniform(1.0, 2.0, n_waves)
+    phase = rng.uniform(0.0, 2.0 * np.pi, n_waves)
+    displacement = rng.normal(size=(n_waves, dim))
+    displacement /= np.linalg.norm(displacement, axis=1, keepdims=True)
+    waves = np.sin(2.0 * np.pi * (V - V.mean(axis=0)) @ (directions / wavelength[:, None]).T
+                   + phase)  # (M, n_waves)
+    return V + (amplitude * size / n_waves) * waves @ displacement
+
+
+def sparse_warnings(q):
+    """Warnings about a sparse bind's report: a deformation check above
+    ``DEFORMATION_WARN``, rows the correction could not make exact."""
+    out = []
+    d, c = q.get("deformation"), q.get("correction")
+    if d and d["error_rel"]["max"] > DEFORMATION_WARN:
+        out.append(f"sparse K={c['k']} deforms points up to {d['error_rel']['max']:.1%} of the "
+                   f"cage size away from the dense weights (over {DEFORMATION_WARN:.0%}); "
+                   f"use a larger --sparse K, such as {min(4 * c['k'], 64)}")
+    if c and c["failed_inside"]:
+        out.append(f"{c['failed_inside']} points inside the cage have no exact "
+                   f"{c['k']}-vertex weights{' that are non-negative' if c['positive'] else ''};"
+                   " their rest position is off (use a larger --sparse K)")
+    return out
+
+
 def format_report(q):
     """Human-readable lines of a report dict."""
     lines = []
-    for name in ("exact", "stored"):
+    for name in ("exact", "truncated", "stored"):
         part = q.get(name)
         if not part:
             continue
         lines.append(
-            f"  {name:>6}: |sum w - 1| max {part['partition_of_unity']['max']:.2e}  "
+            f"  {name:>9}: |sum w - 1| max {part['partition_of_unity']['max']:.2e}  "
             f"reproduction max {part['reproduction_rel']['max']:.2e} (rel. to cage size)  "
             f"min weight {part['min_weight']:+.3e}")
+    if "deformation" in q:
+        d = q["deformation"]
+        lines.append(f"  deformation (sparse vs dense, cage moved by up to "
+                     f"{d['perturbation_rel']:.0%} of its size): max "
+                     f"{d['error_rel']['max']:.2e}, mean {d['error_rel']['mean']:.2e} "
+                     "(rel. to cage size)")
+    c = q.get("correction")
+    if c and c["failed_inside"] + c["failed_outside"]:
+        lines.append(f"  rows without an exact {c['k']}-vertex correction: "
+                     f"{c['failed_inside']} inside, {c['failed_outside']} outside")
     n_out = q.get("points_outside", 0)
     if n_out:
         lines.append(f"  points outside the cage: {n_out} (first: {q.get('first_outside')})")

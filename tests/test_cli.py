@@ -65,8 +65,9 @@ def test_sparse_and_float64(tmp_path):
     assert w.vertex_value.dtype == np.float64
     np.testing.assert_allclose(w.vertex_value.sum(1), 1.0, atol=1e-12)
     q = w.meta["quality"]
-    # dropping weights costs reproduction accuracy; the report states how much
-    assert q["stored"]["reproduction_rel"]["max"] > q["exact"]["reproduction_rel"]["max"]
+    # the kept weights are corrected: exact at rest in float64, unlike plain truncation
+    assert q["stored"]["reproduction_rel"]["max"] < 1e-12
+    assert q["truncated"]["reproduction_rel"]["max"] > 1e-4
 
 
 def test_deform_refuses_other_model(demo_weights, tmp_path, capsys):

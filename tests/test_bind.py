@@ -1,0 +1,108 @@
+"""precompute.bind: sparse binds stream, stay exact at rest, and report what they cost."""
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from precompute import bind as bind_module
+from precompute import io
+from precompute.bind import bind, inside_mask
+from precompute.cli import load_points, main
+from precompute.deform import deform
+from precompute.quality import cage_size
+
+DEMO = ROOT / "assets" / "demo"
+METHODS = ["mvc", "green", "harmonic"]
+
+
+def demo_pair(dim):
+    """The demo's model points and cage: the 3D mesh, or a coarse grid over the 2D image."""
+    if dim == 3:
+        points = io.load_mesh(DEMO / "model.obj")[0]
+        return points, io.load_cage(DEMO / "cage.obj")
+    points = load_points(DEMO / "checker.png", 24)[0]
+    return points, io.load_cage(DEMO / "polygon.txt")
+
+
+def sparse_bind(method, dim, k, **kwargs):
+    points, cage = demo_pair(dim)
+    grid = 16 if method == "harmonic" and dim == 3 else None
+    return bind(method, points, cage, sparse=k, grid=grid, **kwargs), cage
+
+
+@pytest.mark.parametrize("dim", [3, 2])
+@pytest.mark.parametrize("method", METHODS)
+def test_sparse_files_are_exact_at_rest(method, dim, tmp_path):
+    k = 8 if dim == 3 else 4  # of 58 cage vertices, of 8 polygon vertices
+    w, cage = sparse_bind(method, dim, k)
+    io.save_weights(tmp_path / "w.npz", w)
+    w = io.load_weights(tmp_path / "w.npz")
+    assert w.vertex_index.shape == (w.n_points, k)
+    assert w.vertex_value.dtype == np.float32
+    inside = inside_mask(w.points, w.cage_vertices, cage.cage_faces)
+    rest = deform(w, w.cage_vertices)
+    error = np.linalg.norm(rest - w.points, axis=1)[inside] / cage_size(w.cage_vertices)
+    assert error.max() < 1e-6
+    assert np.abs(w.vertex_value.astype(np.float64).sum(axis=1) - 1.0)[inside].max() < 1e-6
+    q = w.meta["quality"]
+    assert q["stored"]["reproduction_rel"]["max"] == pytest.approx(error.max(), rel=1e-6)
+    # the report keeps what plain truncation would have cost
+    assert q["truncated"]["reproduction_rel"]["max"] > 100 * q["stored"]["reproduction_rel"]["max"]
+    assert q["correction"]["failed_inside"] == 0
+    assert 0.0 < q["deformation"]["error_rel"]["max"] < 0.05
+    if method == "harmonic":
+        assert w.vertex_value[inside].min() >= 0.0
+
+
+def test_deformation_check_shrinks_with_k():
+    errors = [sparse_bind("mvc", 3, k)[0].meta["quality"]["deformation"]["error_rel"]["max"]
+              for k in (4, 8, 16)]
+    assert errors[0] > errors[1] > errors[2]
+
+
+@pytest.mark.parametrize("method", ["mvc", "green"])
+def test_streamed_chunks_give_the_same_file(method, monkeypatch):
+    whole = sparse_bind(method, 3, 8)[0]
+    monkeypatch.setattr(bind_module, "STREAM_BYTES", 1)  # the smallest chunks
+    streamed = sparse_bind(method, 3, 8)[0]
+    np.testing.assert_array_equal(streamed.vertex_index, whole.vertex_index)
+    np.testing.assert_allclose(streamed.vertex_value, whole.vertex_value, atol=1e-7)
+    if method == "green":
+        np.testing.assert_array_equal(streamed.face_weights, whole.face_weights)
+    for part in ("exact", "truncated", "stored"):
+        assert streamed.meta["quality"][part]["reproduction_rel"]["max"] == pytest.approx(
+            whole.meta["quality"][part]["reproduction_rel"]["max"], rel=1e-3, abs=1e-9)
+
+
+def test_streamed_bind_never_holds_the_dense_matrix(monkeypatch):
+    points, cage = demo_pair(3)
+    seen = []
+    real = bind_module.compute_coordinates
+
+    def spy(method, pts, *args, **kwargs):
+        seen.append(len(pts))
+        return real(method, pts, *args, **kwargs)
+
+    monkeypatch.setattr(bind_module, "compute_coordinates", spy)
+    monkeypatch.setattr(bind_module, "STREAM_BYTES", 256 * 8 * len(cage.vertices))
+    bind("mvc", points, cage, sparse=4)
+    assert sum(seen) == len(points) and max(seen) == 256
+
+
+@pytest.mark.parametrize("k", [0, -3, 2.5, True])
+def test_sparse_needs_a_positive_k(k):
+    points, cage = demo_pair(3)
+    with pytest.raises(io.InputError, match="--sparse"):
+        bind("mvc", points, cage, sparse=k)
+
+
+def test_weights_warns_when_k_is_too_small(tmp_path, capsys):
+    out = tmp_path / "w.npz"
+    assert main(["weights", str(DEMO / "model.obj"), str(DEMO / "cage.obj"), "-m", "mvc",
+                 "-o", str(out), "--sparse", "2", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "use a larger --sparse K" in err and "no exact 2-vertex weights" in err
+    q = io.load_weights(out).meta["quality"]
+    assert q["correction"]["failed_inside"] > 0
+    assert main(["weights", str(DEMO / "model.obj"), str(DEMO / "cage.obj"), "-m", "mvc",
+                 "-o", str(out), "--sparse", "16", "--quiet"]) == 0
+    assert "--sparse" not in capsys.readouterr().err
