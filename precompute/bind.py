@@ -8,8 +8,10 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError
-from .io import Weights
+from .io import Cage, Weights
 from .quality import report
+
+__all__ = ["bind", "compute_coordinates", "inside_mask", "sparsify"]
 
 
 def sparsify(dense, k):
@@ -49,14 +51,33 @@ def inside_mask(points, cage_vertices, cage_faces):
     return np.abs(wn) > 0.5
 
 
-def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None, progress=None):
-    """Run one coordinate family in float64.
+def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarray,
+                        cage_faces: np.ndarray | None, *, grid: int | None = None,
+                        progress=None) -> tuple[np.ndarray, np.ndarray | None, dict]:
+    """Run one coordinate family in float64 on plain arrays (no checks, no report).
+
+    Parameters
+    ----------
+    method : {"mvc", "harmonic", "green"}
+    points : (N, dim) float64, dim 3 or 2
+    cage_vertices : (M, dim) float64
+    cage_faces : (F, 3) int triangles in 3D, outward; in 2D ignored (the polygon runs
+        through the vertices in order)
+    grid : int, optional; harmonic solve grid cells along the longest side
+    progress : a tqdm-like bar (``update(n)``), optional
 
     Returns
     -------
     vertex_weights : (N, M) float64
     face_weights : (N, F) float64 or None
     info : dict, method-specific solver details
+
+    Examples
+    --------
+    >>> square = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> w, _, _ = compute_coordinates("mvc", np.array([[0.5, 0.5]]), square, None)
+    >>> w.round(3).tolist()
+    [[0.25, 0.25, 0.25, 0.25]]
     """
     dim = points.shape[1]
     if method == "mvc":
@@ -87,8 +108,9 @@ def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None,
     raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
 
 
-def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, progress=None,
-         meta=None, inside=None):
+def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None,
+         sparse: int | None = None, dtype=np.float32, progress=None, meta: dict | None = None,
+         inside: np.ndarray | None = None) -> Weights:
     """Compute the weights of ``points`` against ``cage`` and their quality report.
 
     Parameters
@@ -105,6 +127,15 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     Returns
     -------
     Weights, ready for ``save_weights``
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> from precompute.io import make_cage
+    >>> box = trimesh.creation.box((2, 2, 2))
+    >>> w = bind("mvc", np.array([[0.1, 0.2, 0.3]]), make_cage(box.vertices, box.faces))
+    >>> w.vertex_weights.shape, round(float(w.vertex_weights.sum()), 5)
+    ((1, 8), 1.0)
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     if points.shape[1] != cage.dim:

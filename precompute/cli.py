@@ -313,32 +313,12 @@ def _is_2d(model):
     return is_image_path(model)
 
 
-def describe(w, path):
-    """A JSON-serialisable summary of a weights file."""
-    arrays = {k: getattr(w, k) for k in ("points", "cage_vertices", "cage_faces",
-                                         "vertex_weights", "vertex_index", "vertex_value",
-                                         "face_weights", "model_faces")}
-    return {
-        "file": str(path),
-        "method": w.method,
-        "dim": w.dim,
-        "points": w.n_points,
-        "cage_vertices": w.n_cage,
-        "cage_faces": w.n_faces(),
-        "form": "sparse" if w.sparse else "dense",
-        "arrays": {k: {"shape": list(v.shape), "dtype": str(v.dtype)}
-                   for k, v in arrays.items() if v is not None},
-        "bytes": int(sum(v.nbytes for v in arrays.values() if v is not None)),
-        "meta": w.meta,
-    }
-
-
 def cmd_info(args):
     from . import io
     from .quality import format_report
 
     w = io.load_weights(args.weights)
-    d = describe(w, args.weights)
+    d = io.describe_weights(w, args.weights)
     if args.json:
         print(json.dumps(d, indent=2, sort_keys=True))
         return 0

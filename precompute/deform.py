@@ -5,6 +5,8 @@
 """
 import numpy as np
 
+__all__ = ["deform", "scaled_normals", "vertex_normals", "vertex_term"]
+
 
 def vertex_term(deformed_vertices, dense=None, index=None, value=None):
     """sum_i w_i v'_i for dense (N, M) weights or the sparse (N, K) index/value pair.
@@ -29,8 +31,8 @@ def scaled_normals(rest_vertices, deformed_vertices, faces):
     return green.scaled_normals_2d(rest_vertices, deformed_vertices)
 
 
-def deform(w, deformed_vertices):
-    """Deformed positions of the points of a weights file.
+def deform(w, deformed_vertices: np.ndarray) -> np.ndarray:
+    """Deformed positions of the points of a weights file, on the CPU.
 
     Parameters
     ----------
@@ -40,6 +42,11 @@ def deform(w, deformed_vertices):
     Returns
     -------
     points : (N, dim) float64
+
+    Examples
+    --------
+    >>> w = load_weights("W.npz")                          # doctest: +SKIP
+    >>> moved = deform(w, w.cage_vertices * [1, 1.2, 1])   # doctest: +SKIP
     """
     if w.sparse:
         out = vertex_term(deformed_vertices, index=w.vertex_index, value=w.vertex_value)

@@ -89,7 +89,7 @@ class ExportReport:
 # choosing the influences
 
 
-def plain_influences(dense, k):
+def plain_influences(dense: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` largest weights of each row, negatives dropped, renormalised to sum 1.
 
     Parameters
@@ -117,7 +117,8 @@ def plain_influences(dense, k):
     return index.astype(np.int64), value
 
 
-def group_moves(cage_vertices, fraction=0.05, size=None):
+def group_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
+                size: float | None = None) -> list[np.ndarray]:
     """Test deformations: the cage vertices at each end of each axis moved as a group.
 
     For each axis and each end, the quarter of the cage's vertices furthest along that
@@ -157,7 +158,9 @@ def group_moves(cage_vertices, fraction=0.05, size=None):
     return moves
 
 
-def influence_error(dense, index, value, points, cage_vertices, deformed, size):
+def influence_error(dense: np.ndarray, index: np.ndarray, value: np.ndarray,
+                    points: np.ndarray, cage_vertices: np.ndarray, deformed: np.ndarray,
+                    size: float) -> np.ndarray:
     """Per-point |skinned - dense| / size for one deformed cage.
 
     The skin moves a point by its kept weights' joint translations,
@@ -195,7 +198,7 @@ def influence_error(dense, index, value, points, cage_vertices, deformed, size):
 # the 2D image as a plane
 
 
-def image_plane(pixels, image_size):
+def image_plane(pixels: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
     """Pixel coordinates (x right, y down) to the glTF plane: y up, the longer side 1.
 
     Parameters
@@ -354,8 +357,10 @@ def _cage_edges(w):
     return np.unique(edges, axis=0)
 
 
-def export_gltf(path, w, *, faces=None, influences=DEFAULT_INFLUENCES, times=None,
-                poses=None, with_cage=False, image=None):
+def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
+                influences: int = DEFAULT_INFLUENCES, times: np.ndarray | None = None,
+                poses: np.ndarray | None = None, with_cage: bool = False,
+                image: np.ndarray | None = None) -> ExportReport:
     """Write the rig of a weights file as ``.glb`` (binary) or ``.gltf`` (embedded JSON).
 
     Parameters
@@ -403,7 +408,7 @@ def export_gltf(path, w, *, faces=None, influences=DEFAULT_INFLUENCES, times=Non
     if w.dim == 3:
         faces = w.model_faces if faces is None else faces
         if faces is None:
-            raise InputError("the weights file holds no model faces; pass --model MODEL")
+            raise InputError("the weights hold no model faces; pass the model's faces (--model MODEL)")
         faces = np.asarray(faces, dtype=np.int64)
         to_scene = np.asarray
     else:

@@ -14,6 +14,32 @@ import numpy as np
 
 from .errors import InputError
 
+__all__ = [
+    "FORMAT",
+    "METHODS",
+    "VERSION",
+    "Cage",
+    "Weights",
+    "atomic_write",
+    "check_points_match",
+    "describe_weights",
+    "is_image_path",
+    "load_cage",
+    "load_deformed_cage",
+    "load_deformed_cage_array",
+    "load_image",
+    "load_mesh",
+    "load_polygon",
+    "load_weights",
+    "make_cage",
+    "save_image",
+    "save_mesh",
+    "save_polygon",
+    "save_weights",
+    "validate_weights",
+    "weld",
+]
+
 FORMAT = "cagedeform-weights"
 VERSION = 1
 METHODS = ("mvc", "harmonic", "green")
@@ -25,7 +51,7 @@ MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}
 # meshes
 
 
-def load_mesh(path):
+def load_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Load a triangle mesh keeping the file's vertices exactly.
 
     Parameters
@@ -37,6 +63,10 @@ def load_mesh(path):
     vertices : (N, 3) float64
     faces : (F, 3) int64
         Quads and polygons are fan-triangulated by trimesh's loader.
+
+    Examples
+    --------
+    >>> vertices, faces = load_mesh("assets/demo/model.obj")   # doctest: +SKIP
     """
     import trimesh
 
@@ -116,7 +146,7 @@ def weld(vertices, faces, tol=1e-9):
     return welded, raw_to_welded[faces], raw_to_welded
 
 
-def load_cage(path, model_points=None):
+def load_cage(path: str | Path, model_points=None) -> Cage:
     """Load and validate a 3D cage (mesh file) or a 2D control polygon (text file).
 
     A 3D cage is welded, checked closed, manifold and consistently oriented, and flipped
@@ -131,25 +161,70 @@ def load_cage(path, model_points=None):
     Returns
     -------
     Cage
+
+    Examples
+    --------
+    >>> cage = load_cage("assets/demo/cage.obj")        # doctest: +SKIP
+    >>> cage.vertices.shape, cage.faces.shape            # doctest: +SKIP
+    ((26, 3), (48, 3))
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".txt":
+        return make_cage(load_polygon(path), source=path)
+    raw_vertices, raw_faces = load_mesh(path)
+    return make_cage(raw_vertices, raw_faces, source=path)
+
+
+def make_cage(vertices: np.ndarray, faces: np.ndarray | None = None, *,
+              source: str | Path = "cage") -> Cage:
+    """A validated cage from arrays: a 3D triangle mesh, or a 2D polygon (no faces).
+
+    The checks of ``load_cage``: a 3D cage is welded, must be closed, manifold and
+    consistently oriented, and is flipped outwards if need be; a polygon must be simple.
+
+    Parameters
+    ----------
+    vertices : (R, 3) float64 with ``faces``, or (M, 2) float64 polygon vertices in order
+    faces : (F, 3) int, the 3D cage's triangles; None for a polygon
+    source : what error messages and notes name
+
+    Returns
+    -------
+    Cage
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> box = trimesh.creation.box((2, 2, 2))
+    >>> make_cage(box.vertices, box.faces).vertices.shape
+    (8, 3)
     """
     from .cage import validate_cage_3d, validate_polygon
 
-    path = Path(path)
-    if path.suffix.lower() == ".txt":
-        polygon = load_polygon(path)
-        validate_polygon(polygon, path)
-        return Cage(polygon, None, np.arange(len(polygon)), [])
-    raw_vertices, raw_faces = load_mesh(path)
-    if len(raw_faces) == 0:
-        raise InputError(f"{path}: has no faces; a cage must be a closed triangle mesh")
-    vertices, faces, raw_to_welded = weld(raw_vertices, raw_faces)
+    source = Path(source)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    if faces is None:
+        if vertices.ndim != 2 or vertices.shape[1] != 2:
+            raise InputError(f"{source}: a cage without faces is a 2D polygon, (M, 2) "
+                             f"vertices; got shape {vertices.shape}")
+        validate_polygon(vertices, source)
+        return Cage(vertices, None, np.arange(len(vertices)), [])
+    faces = np.asarray(faces, dtype=np.int64)
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise InputError(f"{source}: a 3D cage has (R, 3) vertices; got shape {vertices.shape}")
+    if len(faces) == 0:
+        raise InputError(f"{source}: has no faces; a cage must be a closed triangle mesh")
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0 or \
+            faces.max() >= len(vertices):
+        raise InputError(f"{source}: faces must be (F, 3) indices of its vertices")
+    welded, faces, raw_to_welded = weld(vertices, faces)
     notes = []
-    if len(vertices) < len(raw_vertices):
-        notes.append(f"{path.name}: welded {len(raw_vertices) - len(vertices)} repeated vertices")
-    faces, flipped = validate_cage_3d(vertices, faces, path)
+    if len(welded) < len(vertices):
+        notes.append(f"{source.name}: welded {len(vertices) - len(welded)} repeated vertices")
+    faces, flipped = validate_cage_3d(welded, faces, source)
     if flipped:
-        notes.append(f"{path.name}: normals pointed inwards; faces flipped to face outwards")
-    return Cage(vertices, faces, raw_to_welded, notes)
+        notes.append(f"{source.name}: normals pointed inwards; faces flipped to face outwards")
+    return Cage(welded, faces, raw_to_welded, notes)
 
 
 def load_deformed_cage(path, rest_vertices, raw_to_welded):
@@ -263,8 +338,21 @@ def save_polygon(path, polygon):
     atomic_write(Path(path), text.encode())
 
 
-def load_image(path):
-    """Read an image as (H, W, 4) uint8 RGBA."""
+def load_image(path: str | Path) -> np.ndarray:
+    """Read an image as RGBA.
+
+    Parameters
+    ----------
+    path : str or Path, a PNG, JPEG, BMP, TIFF, GIF or WebP file
+
+    Returns
+    -------
+    (H, W, 4) uint8
+
+    Examples
+    --------
+    >>> rgba = load_image("assets/demo/checker.png")   # doctest: +SKIP
+    """
     from PIL import Image, UnidentifiedImageError
 
     path = Path(path)
@@ -276,8 +364,18 @@ def load_image(path):
         raise InputError(f"{path}: cannot be read as an image ({_short(exc)})") from None
 
 
-def save_image(path, rgba):
-    """Write (H, W, 3|4) uint8 as PNG (or what the suffix says) atomically."""
+def save_image(path: str | Path, rgba: np.ndarray) -> None:
+    """Write an image as PNG (or what the suffix says) atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    rgba : (H, W, 3|4) uint8
+
+    Examples
+    --------
+    >>> save_image("out.png", np.zeros((4, 4, 4), np.uint8))   # doctest: +SKIP
+    """
     import io
 
     from PIL import Image
@@ -354,8 +452,18 @@ class Weights:
         return self.cage_faces.shape[0] if self.dim == 3 else self.n_cage
 
 
-def save_weights(path, w):
-    """Validate ``w`` and write it atomically as an uncompressed ``.npz``."""
+def save_weights(path: str | Path, w: Weights) -> None:
+    """Validate ``w`` and write it atomically as an uncompressed ``.npz``.
+
+    Parameters
+    ----------
+    path : str or Path ending in .npz
+    w : Weights
+
+    Examples
+    --------
+    >>> save_weights("W.npz", bind("mvc", points, cage))   # doctest: +SKIP
+    """
     path = Path(path)
     validate_weights(w, path)
     arrays = {
@@ -377,12 +485,27 @@ def save_weights(path, w):
     _atomic(path, lambda fh: np.savez(fh, **arrays))
 
 
-def load_weights(path):
-    """Read and validate a weights file.
+def load_weights(path: str | Path) -> Weights:
+    """Read and validate a weights file (``allow_pickle=False``; every key checked).
+
+    Parameters
+    ----------
+    path : str or Path, a ``.npz`` written by ``save_weights``
 
     Returns
     -------
     Weights
+
+    Raises
+    ------
+    InputError
+        naming the file and what is wrong with it
+
+    Examples
+    --------
+    >>> w = load_weights("W.npz")            # doctest: +SKIP
+    >>> w.method, w.points.shape              # doctest: +SKIP
+    ('mvc', (6570, 3))
     """
     path = Path(path)
     _check_file(path, {".npz"}, "a weights file (.npz) written by `precompute weights`")
@@ -475,6 +598,42 @@ def validate_weights(w, path):
         need("model_faces", w.model_faces, (-1, 3), "iu")
         if w.model_faces.size and (w.model_faces.min() < 0 or w.model_faces.max() >= n):
             raise InputError(f"{where} 'model_faces' refers to points that do not exist")
+
+
+def describe_weights(w: Weights, path: str | Path | None = None) -> dict:
+    """A JSON-serialisable summary of a weights file: what ``cage-precompute info`` shows.
+
+    Parameters
+    ----------
+    w : Weights
+    path : the file's name, recorded as ``file``
+
+    Returns
+    -------
+    dict: file, method, dim, points, cage_vertices, cage_faces, form ("dense" or
+    "sparse"), arrays ({name: {shape, dtype}}), bytes, meta (with the quality report)
+
+    Examples
+    --------
+    >>> info = describe_weights(load_weights("W.npz"))          # doctest: +SKIP
+    >>> info["method"], info["points"], info["meta"]["quality"]  # doctest: +SKIP
+    """
+    arrays = {k: getattr(w, k) for k in ("points", "cage_vertices", "cage_faces",
+                                         "vertex_weights", "vertex_index", "vertex_value",
+                                         "face_weights", "model_faces")}
+    return {
+        "file": None if path is None else str(path),
+        "method": w.method,
+        "dim": w.dim,
+        "points": w.n_points,
+        "cage_vertices": w.n_cage,
+        "cage_faces": w.n_faces(),
+        "form": "sparse" if w.sparse else "dense",
+        "arrays": {k: {"shape": list(v.shape), "dtype": str(v.dtype)}
+                   for k, v in arrays.items() if v is not None},
+        "bytes": int(sum(v.nbytes for v in arrays.values() if v is not None)),
+        "meta": w.meta,
+    }
 
 
 def check_points_match(w, points, weights_path, model_path):

@@ -46,6 +46,8 @@ from numba import njit
 
 from .errors import InputError
 
+__all__ = ["grid_layout", "rasterize", "warp_image"]
+
 
 @njit(cache=True)
 def _inside(px, py, poly):
@@ -231,8 +233,10 @@ def grid_layout(w, image_shape):
     return (float(size[0]), float(size[1])), grid_triangles(tuple(shape))
 
 
-def warp_image(w, deformed_polygon, image, *, background=None):
-    """Warp an image by a moved control polygon (the rules are in the module docstring).
+def warp_image(w, deformed_polygon: np.ndarray, image: np.ndarray, *,
+               background=None) -> np.ndarray:
+    """Warp an image by a moved control polygon on the CPU (the rules are in the module
+    docstring).
 
     Parameters
     ----------
@@ -245,6 +249,11 @@ def warp_image(w, deformed_polygon, image, *, background=None):
     Returns
     -------
     (H, W, 4) uint8
+
+    Examples
+    --------
+    >>> w = load_weights("W2.npz")                                     # doctest: +SKIP
+    >>> out = warp_image(w, load_polygon("bent.txt"), load_image("checker.png"))  # doctest: +SKIP
     """
     from .deform import deform
 

@@ -14,7 +14,6 @@ weights the model is the image they were computed for, the cage a polygon file, 
 output the image warped, at its own size, transparent where the warp does not reach.
 """
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
@@ -190,11 +189,9 @@ def parse_background(text):
 def cmd_render(args):
     from precompute import io
 
-    from . import colormap, context
-    from .camera import frame, parse_camera
-    from .deformer import MEMORY_LIMIT, Deformer
-    from .render import CageOverlay, Renderer, ValueField
-    from .target import RenderTarget
+    from .camera import parse_camera
+    from .deformer import MEMORY_LIMIT
+    from .picture import render_model
 
     out = Path(args.output)
     if out.suffix.lower() != ".png":
@@ -224,54 +221,22 @@ def cmd_render(args):
         raw_to_welded = np.asarray(w.meta.get("cage_raw_to_welded", np.arange(w.n_cage)),
                                    dtype=np.int64)
         cage = io.load_deformed_cage(args.cage, w.cage_vertices, raw_to_welded)
-    values = colormap.weight_values(w, vertex) if vertex is not None else None
-    aspect = size[0] / size[1]
-    if args.camera is not None:
-        camera = parse_camera(args.camera)
-    else:
-        # framed on the rest pose, so renders of one model with different cages line up
-        shown = np.vstack([points, w.cage_vertices]) if args.show_cage else points
-        camera = frame(shown, aspect)
-
-    ctx = context.create_context()
-    objects = []
-    try:
-        start = time.perf_counter()
-        deformer = Deformer(ctx, w, faces, path=args.path, memory_limit=memory)
-        objects.append(deformer)
-        setup_s = time.perf_counter() - start
-        deformer.set_cage(cage)
-        deformer.update()
-        renderer = Renderer(ctx)
-        objects.append(renderer)
-        target = RenderTarget(ctx, size, samples=args.samples)
-        objects.append(target)
-        overlay = field = None
-        if args.show_cage:
-            overlay = CageOverlay(ctx, cage, w.cage_faces)
-            objects.append(overlay)
-        if values is not None:
-            field = ValueField(ctx, values)
-            objects.append(field)
-        start = time.perf_counter()
-        image = renderer.render(target, deformer, camera, field=field, cage=overlay)
-        render_s = time.perf_counter() - start
-        io.save_image(out, image)
-        if args.verbose:
-            print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
-            print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
-                  f"{'sparse' if w.sparse else 'dense'} weights, "
-                  f"GPU memory {deformer.memory_bytes / 2**20:.1f} MiB")
-            print(f"deformation path: {deformer.path_reason}")
-            print(f"set-up {setup_s * 1e3:.1f} ms, deformation {deformer.last_update_s * 1e3:.2f}"
-                  f" ms (positions + normals), drawing {render_s * 1e3:.1f} ms")
-            print(f"camera: {camera.to_json()}")
-        if not args.quiet:
-            print(f"wrote {out} ({size[0]}x{size[1]}, deformed by the {deformer.path} path)")
-    finally:
-        for obj in reversed(objects):
-            obj.release()
-        ctx.release()
+    camera = parse_camera(args.camera) if args.camera is not None else None
+    image, info = render_model(w, faces, cage, size=size, camera=camera, color_vertex=vertex,
+                               show_cage=args.show_cage, samples=args.samples,
+                               path=args.path, memory_limit=memory)
+    io.save_image(out, image)
+    if args.verbose:
+        print(f"renderer: {info['renderer']} ({info['gl_version']})")
+        print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
+              f"{'sparse' if w.sparse else 'dense'} weights, "
+              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+        print(f"deformation path: {info['path_reason']}")
+        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f}"
+              f" ms (positions + normals), drawing {info['render_s'] * 1e3:.1f} ms")
+        print(f"camera: {info['camera']}")
+    if not args.quiet:
+        print(f"wrote {out} ({size[0]}x{size[1]}, deformed by the {info['path']} path)")
     return 0
 
 
@@ -279,8 +244,8 @@ def render_image(args, w, out, memory):
     """``render`` with 2D weights: the image warped by the moved polygon, on the GPU."""
     from precompute import io
 
-    from . import context
-    from .image2d import ImageWarp, check_image_matches
+    from .image2d import check_image_matches
+    from .picture import render_warp
 
     for flag, given in (("--color", args.color is not None),
                         ("--camera", args.camera is not None), ("--show-cage", args.show_cage)):
@@ -298,32 +263,20 @@ def render_image(args, w, out, memory):
     polygon = w.cage_vertices
     if args.cage is not None:
         polygon = io.load_deformed_cage(args.cage, w.cage_vertices, np.arange(w.n_cage))
-
-    ctx = context.create_context()
-    try:
-        start = time.perf_counter()
-        with ImageWarp(ctx, w, image, path=args.path, memory_limit=memory) as warp:
-            setup_s = time.perf_counter() - start
-            warp.set_cage(polygon)
-            warp.update()
-            start = time.perf_counter()
-            rgba = warp.render(size, background=background)
-            render_s = time.perf_counter() - start
-            io.save_image(out, rgba)
-            d = warp.deformer
-            if args.verbose:
-                print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
-                print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
-                      f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
-                      f"GPU memory {d.memory_bytes / 2**20:.1f} MiB")
-                print(f"deformation path: {d.path_reason}")
-                print(f"set-up {setup_s * 1e3:.1f} ms, deformation {d.last_update_s * 1e3:.2f} "
-                      f"ms, drawing {render_s * 1e3:.1f} ms")
-            if not args.quiet:
-                print(f"wrote {out} ({size[0]}x{size[1]}, the grid deformed by the {d.path} "
-                      "path)")
-    finally:
-        ctx.release()
+    rgba, info = render_warp(w, image, polygon, size=size, background=background,
+                             path=args.path, memory_limit=memory)
+    io.save_image(out, rgba)
+    if args.verbose:
+        print(f"renderer: {info['renderer']} ({info['gl_version']})")
+        print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
+              f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
+              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+        print(f"deformation path: {info['path_reason']}")
+        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
+              f"ms, drawing {info['render_s'] * 1e3:.1f} ms")
+    if not args.quiet:
+        print(f"wrote {out} ({size[0]}x{size[1]}, the grid deformed by the {info['path']} "
+              "path)")
     return 0
 
 
