@@ -10,10 +10,12 @@ compile says so first (``compile_notice``).
     python -m precompute.kernelcache [--quiet]     # compile every kernel into the cache
 """
 import argparse
+import contextlib
 import importlib
 import sys
 import tempfile
 import time
+from io import StringIO
 from pathlib import Path
 
 METHOD_NAMES = {"mvc": "mean value", "green": "Green", "harmonic": "harmonic"}
@@ -114,8 +116,12 @@ def warm(quiet=False):
                 for extra in ([], ["--dtype", "float64"], ["--sparse", "2"]):
                     args = ["weights", str(model), str(cage), "-m", method, "-o", out,
                             "--quiet", "--grid", "8", *extra]
-                    if main(args) != 0:
-                        raise RuntimeError(f"warming the cache failed: {' '.join(args)}")
+                    said = StringIO()  # K = 2 on these cages warns, as it should
+                    with contextlib.redirect_stderr(said):
+                        code = main(args)
+                    if code != 0:
+                        raise RuntimeError(f"warming the cache failed: {' '.join(args)}: "
+                                           f"{said.getvalue().strip()}")
                 main(["deform", out, str(moved), "-o", str(folder / result), "--quiet"])
             if not quiet:
                 print(f"  {METHOD_NAMES[method]} kernels ready ({time.perf_counter() - t:.1f} s)")
