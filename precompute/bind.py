@@ -49,8 +49,12 @@ def inside_mask(points, cage_vertices, cage_faces):
     return np.abs(wn) > 0.5
 
 
-def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None, progress=None):
+def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None, solver=None,
+                        refine=None, progress=None, inside=None):
     """Run one coordinate family in float64.
+
+    ``solver`` (harmonic only): "grid" (default, ``grid`` cells) or "bem" (boundary
+    elements, ``refine`` rounds of face splits); ``inside`` is the points' ``inside_mask``.
 
     Returns
     -------
@@ -73,6 +77,17 @@ def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None,
         else:
             phi, psi = green.green_2d(points, cage_vertices, progress=progress)
         return phi, psi, {}
+    if method == "harmonic" and solver == "bem":
+        from . import bem
+
+        kwargs = {} if refine is None else {"refine": refine}
+        if dim == 3:
+            weights, info = bem.bem_3d(points, cage_vertices, cage_faces, inside=inside,
+                                       progress=progress, **kwargs)
+        else:
+            weights, info = bem.bem_2d(points, cage_vertices, inside=inside, progress=progress,
+                                       **kwargs)
+        return weights, None, info
     if method == "harmonic":
         from . import harmonic
 
@@ -87,8 +102,18 @@ def compute_coordinates(method, points, cage_vertices, cage_faces, *, grid=None,
     raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
 
 
-def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, progress=None,
-         meta=None, inside=None):
+def solver_summary(method, solver, info):
+    """One line naming how the coordinates were computed and with which parameters."""
+    if method != "harmonic":
+        return "closed form"
+    if solver == "bem":
+        return (f"boundary elements, refine {info['refine']} ({info['sub_faces']} sub-"
+                f"{'faces' if info['dim'] == 3 else 'edges'}, LU)")
+    return f"grid {info['grid']} ({'x'.join(map(str, info['grid_shape']))} nodes, AMG-PCG)"
+
+
+def bind(method, points, cage, *, grid=None, solver=None, refine=None, sparse=None,
+         dtype=np.float32, progress=None, meta=None, inside=None):
     """Compute the weights of ``points`` against ``cage`` and their quality report.
 
     Parameters
@@ -97,6 +122,8 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     points : (N, dim) float64
     cage : precompute.io.Cage
     grid : int, optional; harmonic grid resolution
+    solver : {"grid", "bem"}, optional; the harmonic solver (default grid)
+    refine : int, optional; the boundary-element refinement (``solver="bem"``)
     sparse : int, optional; keep the top-K vertex weights per point
     dtype : numpy float dtype the weights are stored in
     meta : dict, optional; merged into the file's meta (sources, 2D grid layout)
@@ -116,8 +143,16 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
         inside = inside_mask(points, cage.vertices, faces)
         timings["inside_test_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    if method == "harmonic":
+        solver = solver or "grid"
+    elif solver is not None or refine is not None:
+        raise InputError(f"--solver/--refine apply to -m harmonic only, not -m {method}")
+    if refine is not None and solver != "bem":
+        raise InputError(f"--refine {refine}: only for --solver bem (the grid solver takes "
+                         "--grid)")
     vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                       progress=progress)
+                                       solver=solver, refine=refine, progress=progress,
+                                       inside=inside)
     timings["coordinates_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
@@ -132,11 +167,14 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     else:
         stored.vertex_weights = vw.astype(dtype)
     quality = report(exact, stored, inside)
+    quality["solver"] = solver_summary(method, solver, info)
     timings["quality_s"] = time.perf_counter() - t0
     stored.meta = {
         "package_version": __version__,
-        "parameters": {"method": method, "grid": grid, "sparse": sparse,
-                       "dtype": np.dtype(dtype).name},
+        "parameters": {"method": method, "solver": solver,
+                       "grid": grid if solver != "bem" else None,
+                       "refine": info.get("refine") if solver == "bem" else None,
+                       "sparse": sparse, "dtype": np.dtype(dtype).name},
         "solver": info,
         "timings": timings,
         "quality": quality,

@@ -47,6 +47,12 @@ def build_parser():
                    help="2D: grid cells along the image's longer side (default 128; "
                    "harmonic solves on its own 256-cell grid); harmonic 3D: solve grid "
                    "cells along the cage's longest side (default 64)")
+    p.add_argument("--solver", choices=["grid", "bem"], default=None,
+                   help="harmonic: solve on a grid (default) or with boundary elements on "
+                   "the cage itself (no grid)")
+    p.add_argument("--refine", type=int, default=None, metavar="R",
+                   help="harmonic --solver bem: split each cage triangle into 4 (each polygon "
+                   "edge into 2) R times for the boundary unknowns (default 2 in 3D, 4 in 2D)")
     p.add_argument("--sparse", type=int, default=None, metavar="K",
                    help="store only the K largest weights per point (renormalised)")
     p.add_argument("--dtype", choices=["float32", "float64"], default="float32",
@@ -253,7 +259,7 @@ def cmd_weights(args):
     try:
         # in 2D --grid is the image grid; harmonic solves on its own finer grid there
         w = bind(args.method, points, cage, grid=args.grid if points.shape[1] == 3 else None,
-                 sparse=args.sparse,
+                 solver=args.solver, refine=args.refine, sparse=args.sparse,
                  dtype=np.dtype(args.dtype), progress=bar, meta=meta, inside=inside)
     finally:
         if bar is not None:

@@ -74,7 +74,7 @@ def report(w_exact, w_stored, inside):
 
 def format_report(q):
     """Human-readable lines of a report dict."""
-    lines = []
+    lines = [f"  solver: {q['solver']}"] if q.get("solver") else []
     for name in ("exact", "stored"):
         part = q.get(name)
         if not part:

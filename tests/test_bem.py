@@ -1,0 +1,207 @@
+"""Harmonic coordinates by boundary elements: exactness, agreement with the grid solver and
+with walk-on-spheres, positivity, locality, the memory guard and the command line."""
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from test_harmonic import l_box, l_polygon, leg_points, sphere_setup, u_box, u_polygon
+
+from precompute.bem import (bem_2d, bem_3d, bem_memory_estimate, refine_cage,
+                            refine_polygon)
+from precompute.cagegen import box_cage
+from precompute.cli import main
+from precompute.errors import InputError
+from precompute.harmonic import harmonic_2d, harmonic_3d
+from precompute.mvc import mvc_2d, mvc_3d
+from precompute.wos import wos_3d
+
+EXACT_TOL = 1e-12  # partition of unity and linear reproduction: the solve's rounding only
+NEG_TOL = -1e-3  # the stated positivity tolerance at the default refinement
+
+
+def interior_points(n, lo, hi, seed=0, margin=0.05):
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    pad = margin * (hi - lo)
+    return rng.uniform(lo + pad, hi - pad, size=(n, lo.size))
+
+
+def assert_exact(W, V, P):
+    scale = float(np.linalg.norm(np.ptp(V, axis=0)))
+    assert np.abs(W.sum(axis=1) - 1.0).max() <= EXACT_TOL
+    assert np.abs(W @ V - P).max() <= EXACT_TOL * scale
+
+
+# ------------------------------------------------------------------ exactness
+
+
+@pytest.mark.parametrize("refine", [0, 1, 2])
+def test_cube_cage_is_exact_for_linear_functions(refine):
+    V, F = box_cage([0, 0, 0], [2, 1, 1], (2, 1, 1))
+    P = interior_points(300, [0, 0, 0], [2, 1, 1])
+    W, info = bem_3d(P, V, F, refine=refine)
+    assert_exact(W, V, P)
+    assert info["sub_faces"] == F.shape[0] * 4**refine and info["points_outside"] == 0
+
+
+def octahedron():
+    V = np.vstack([np.eye(3), -np.eye(3)])
+    return V, np.asarray(trimesh.convex.convex_hull(V).faces, dtype=np.int64)
+
+
+def test_symmetry_and_positivity():
+    V, F = octahedron()
+    W, _ = bem_3d(np.zeros((1, 3)), V, F)
+    # the centre of the octahedron sees its 6 corners alike (so does the discretisation)
+    assert np.abs(W - 1.0 / 6.0).max() <= 1e-12
+    V, F = box_cage([-1, -1, -1], [1, 1, 1])
+    # closer to the cage than about a sub-face, the constant fluxes leave a larger error
+    W, _ = bem_3d(interior_points(500, [-1] * 3, [1] * 3, margin=0.05), V, F)
+    assert W.min() >= NEG_TOL
+
+
+def test_non_convex_cage_is_exact_and_positive():
+    V, F = l_box()
+    P = interior_points(400, [0, 0, 0], [2, 2, 1])
+    P = P[~((P[:, 0] > 1.0) & (P[:, 1] > 1.0))]  # the L, not its notch
+    W, _ = bem_3d(P, V, F)
+    assert_exact(W, V, P)
+    assert W.min() >= NEG_TOL
+
+
+def test_refined_cage_keeps_the_surface_and_the_hat_functions():
+    V, F = box_cage([0, 0, 0], [1, 2, 3])
+    Vr, Fr, hat, parent = refine_cage(V, F, 2)
+    assert Fr.shape[0] == 16 * F.shape[0] and np.allclose(hat @ V, Vr)
+    assert np.allclose(hat.sum(axis=1), 1.0) and (hat >= 0).all()
+    # every sub-face lies in its parent face, with the parent's orientation
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    nr = np.cross(Vr[Fr[:, 1]] - Vr[Fr[:, 0]], Vr[Fr[:, 2]] - Vr[Fr[:, 0]])
+    cos = np.einsum("ij,ij->i", n[parent], nr) / (np.linalg.norm(n[parent], axis=1)
+                                                   * np.linalg.norm(nr, axis=1))
+    assert np.allclose(cos, 1.0)
+    Q = l_polygon()
+    Qr, hat2 = refine_polygon(Q, 3)
+    assert Qr.shape[0] == 8 * Q.shape[0] and np.allclose(hat2 @ Q, Qr)
+    assert np.array_equal(Qr[::8], Q)
+
+
+# ------------------------------------------------------- independent computations
+
+
+def test_agrees_with_a_fine_grid():
+    P, V, F = sphere_setup()
+    P = P[::20] * 1.05  # inside the 1.3 icosphere cage, up to 0.15 from its faces
+    W, _ = bem_3d(P, V, F, refine=2)
+    Wg, _ = harmonic_3d(P, V, F, grid=48)
+    assert np.abs(W - Wg).max() <= 2.5e-3
+
+
+def test_agrees_with_walk_on_spheres_within_its_standard_error():
+    P, V, F = sphere_setup()
+    P = P[::400] * np.linspace(0.2, 1.15, len(P[::400]))[:, None]
+    W, _ = bem_3d(P, V, F, refine=2)
+    mean, stderr, _ = wos_3d(P, V, F, walks=3000, seed=7)
+    z = (W - mean) / np.maximum(stderr, 1.0 / 3000)  # a weight no walk scored: se ~ 1/walks
+    # unbiased errors: z-scores of about unit size; 4.5 sigma covers every one of the
+    # ~1000 weights compared here
+    assert np.sqrt(np.mean(z**2)) <= 1.5
+    assert np.abs(z).max() <= 4.5
+
+
+def test_walk_on_spheres_is_unbiased_on_a_symmetric_case():
+    V, F = octahedron()
+    mean, stderr, steps = wos_3d(np.zeros((1, 3)), V, F, walks=4000, seed=3)
+    assert np.allclose(mean.sum(axis=1), 1.0)
+    assert (np.abs(mean - 1.0 / 6.0) <= 4.5 * stderr).all() and steps > 1
+    again, _, _ = wos_3d(np.zeros((1, 3)), V, F, walks=4000, seed=3)
+    assert np.array_equal(mean, again)
+
+
+def test_2d_agrees_with_the_grid_solver():
+    Q = l_polygon()
+    points = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [0.9, 0.9], [0.25, 1.75],
+                       [1.2, 0.8]])
+    W, info = bem_2d(points, Q, refine=6)
+    Wg, _ = harmonic_2d(points, Q, grid=256)
+    assert np.abs(W - Wg).max() <= 3e-3
+    assert_exact(W, Q, points)
+    assert info["sub_faces"] == 64 * Q.shape[0]
+
+
+def test_2d_either_orientation_and_scale():
+    Q = l_polygon()
+    points = interior_points(50, [0, 0], [1, 2])
+    W, _ = bem_2d(points, Q)
+    W2, _ = bem_2d(points * 100.0, Q[::-1] * 100.0)
+    assert np.abs(W - W2[:, ::-1]).max() <= 1e-9
+
+
+# ------------------------------------------------------------------------ locality
+
+
+def test_locality_u_shape_3d():
+    V, F = u_box()
+    tip = 3  # the right leg's outer tip corner
+    pts = leg_points(3)
+    W, _ = bem_3d(pts, V, F)
+    assert np.abs(W[:, tip]).max() < 1e-3
+    assert np.abs(mvc_3d(pts, V, F)[:, tip]).max() > 1e-3
+
+
+def test_locality_u_shape_2d():
+    P = u_polygon()
+    tip = 3
+    pts = leg_points(2)
+    W, _ = bem_2d(pts, P)
+    assert np.abs(W[:, tip]).max() < 1e-3
+    assert np.abs(mvc_2d(pts, P)[:, tip]).max() > 1e-3
+
+
+# ------------------------------------------------------------- outside, memory, input
+
+
+def test_points_outside_get_mean_value_coordinates():
+    V, F = box_cage([0, 0, 0], [1, 1, 1])
+    P = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [0.5, -0.2, 0.5]])
+    W, info = bem_3d(P, V, F)
+    assert info["points_outside"] == 2
+    assert np.allclose(W[1:], mvc_3d(P[1:], V, F))
+    assert_exact(W, V, P)
+
+
+def test_too_large_a_system_is_refused_up_front():
+    V, F = box_cage([0, 0, 0], [1, 1, 1])
+    P = interior_points(10, [0] * 3, [1] * 3)
+    need = bem_memory_estimate(10, 8, 6 * 4**6, 12 * 4**6)
+    with pytest.raises(InputError, match=r"--refine 6: .* GiB .* use --refine \d"):
+        bem_3d(P, V, F, refine=6, memory_limit=need - 1)
+    with pytest.raises(InputError, match="--refine"):
+        bem_3d(P, V, F, refine=-1)
+
+
+def test_cli_bem_names_the_solver(tmp_path, capsys):
+    from precompute.io import save_mesh
+
+    V, F = box_cage([0, 0, 0], [1, 1, 1], (2, 2, 2))
+    model = trimesh.creation.icosphere(subdivisions=2)
+    save_mesh(tmp_path / "cage.obj", V, F)
+    save_mesh(tmp_path / "model.obj", np.asarray(model.vertices) * 0.3 + 0.5,
+              np.asarray(model.faces))
+    out = tmp_path / "w.npz"
+    args = [str(tmp_path / "model.obj"), str(tmp_path / "cage.obj"), "-m", "harmonic",
+            "-o", str(out), "--quiet"]
+    assert main(["weights", *args, "--solver", "bem", "--refine", "1"]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    meta = json.loads(capsys.readouterr().out)["meta"]
+    assert meta["parameters"]["solver"] == "bem" and meta["parameters"]["refine"] == 1
+    assert meta["solver"]["sub_faces"] == F.shape[0] * 4
+    assert "boundary elements, refine 1" in meta["quality"]["solver"]
+    assert meta["quality"]["exact"]["partition_of_unity"]["max"] <= EXACT_TOL
+    assert main(["info", str(out)]) == 0
+    assert "solver: boundary elements" in capsys.readouterr().out
+    assert main(["weights", *args, "--refine", "1"]) == 2
+    assert "--solver bem" in capsys.readouterr().err
+    assert main(["weights", *args[:3], "mvc", *args[4:], "--solver", "bem"]) == 2
