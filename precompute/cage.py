@@ -311,10 +311,10 @@ def self_intersections(vertices, faces):
 
 
 @njit(cache=True)
-def _point_triangle_d2(p, V, i0, i1, i2):
-    """Squared distance from p to the closed triangle (V[i0], V[i1], V[i2]), by the
-    Voronoi regions of its corners and edges (Ericson, Real-Time Collision Detection,
-    5.1.5)."""
+def point_triangle_closest(p, V, i0, i1, i2):
+    """Squared distance from p to the closed triangle (V[i0], V[i1], V[i2]) and the closest
+    point's barycentric coordinates ``s, t`` of V[i1], V[i2], by the Voronoi regions of its
+    corners and edges (Ericson, Real-Time Collision Detection, 5.1.5)."""
     ax, ay, az = V[i0, 0], V[i0, 1], V[i0, 2]
     abx, aby, abz = V[i1, 0] - ax, V[i1, 1] - ay, V[i1, 2] - az
     acx, acy, acz = V[i2, 0] - ax, V[i2, 1] - ay, V[i2, 2] - az
@@ -348,7 +348,7 @@ def _point_triangle_d2(p, V, i0, i1, i2):
     rx = apx - s * abx - t * acx
     ry = apy - s * aby - t * acy
     rz = apz - s * abz - t * acz
-    return rx * rx + ry * ry + rz * rz
+    return rx * rx + ry * ry + rz * rz, s, t
 
 
 @njit(parallel=True, fastmath=False, cache=True)
@@ -357,7 +357,7 @@ def _closest_kernel(P, V, F, dist, face):
         best = np.inf
         best_f = -1
         for f in range(F.shape[0]):
-            d2 = _point_triangle_d2(P[p], V, F[f, 0], F[f, 1], F[f, 2])
+            d2 = point_triangle_closest(P[p], V, F[f, 0], F[f, 1], F[f, 2])[0]
             if d2 < best:
                 best = d2
                 best_f = f

@@ -15,6 +15,7 @@ seed, point and walk), so an estimate is reproducible whatever the thread count.
 import numpy as np
 from numba import njit, prange
 
+from precompute.cage import point_triangle_closest
 from precompute.cagetables import bounding_box, check_cage_3d, check_points
 from precompute.numerics import JIT
 
@@ -39,47 +40,6 @@ def _uniform(state):
     return float(_mix(state[0]) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit(**JIT)
-def _closest_on_triangle(px, py, pz, V, i0, i1, i2):
-    """Squared distance from p to a triangle and the barycentric coordinates of the closest
-    point (the region tests of Ericson, Real-Time Collision Detection, 5.1.5)."""
-    ax, ay, az = V[i0, 0], V[i0, 1], V[i0, 2]
-    abx, aby, abz = V[i1, 0] - ax, V[i1, 1] - ay, V[i1, 2] - az
-    acx, acy, acz = V[i2, 0] - ax, V[i2, 1] - ay, V[i2, 2] - az
-    apx, apy, apz = px - ax, py - ay, pz - az
-    d1 = abx * apx + aby * apy + abz * apz
-    d2 = acx * apx + acy * apy + acz * apz
-    bpx, bpy, bpz = px - V[i1, 0], py - V[i1, 1], pz - V[i1, 2]
-    d3 = abx * bpx + aby * bpy + abz * bpz
-    d4 = acx * bpx + acy * bpy + acz * bpz
-    cpx, cpy, cpz = px - V[i2, 0], py - V[i2, 1], pz - V[i2, 2]
-    d5 = abx * cpx + aby * cpy + abz * cpz
-    d6 = acx * cpx + acy * cpy + acz * cpz
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    if d1 <= 0.0 and d2 <= 0.0:
-        v, w = 0.0, 0.0
-    elif d3 >= 0.0 and d4 <= d3:
-        v, w = 1.0, 0.0
-    elif d6 >= 0.0 and d5 <= d6:
-        v, w = 0.0, 1.0
-    elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-        v, w = d1 / (d1 - d3), 0.0
-    elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
-        v, w = 0.0, d2 / (d2 - d6)
-    elif va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
-        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        v = 1.0 - w
-    else:
-        s = 1.0 / (va + vb + vc)
-        v, w = vb * s, vc * s
-    qx = apx - v * abx - w * acx
-    qy = apy - v * aby - w * acy
-    qz = apz - v * abz - w * acz
-    return qx * qx + qy * qy + qz * qz, 1.0 - v - w, v, w
-
-
 @njit(parallel=True, **JIT)
 def _wos_kernel(P, V, F, walks, eps, seed, exit_face, exit_bary, steps):
     """Walk ``walks`` times from every point; record each walk's exit face, barycentric
@@ -89,28 +49,28 @@ def _wos_kernel(P, V, F, walks, eps, seed, exit_face, exit_bary, steps):
         p = task // walks
         state = np.empty(1, dtype=np.uint64)
         state[0] = _mix(np.uint64(seed) * np.uint64(0x100000001B3) ^ np.uint64(task))
-        x, y, z = P[p, 0], P[p, 1], P[p, 2]
-        face, b0, b1, b2 = 0, 1.0, 0.0, 0.0
+        x = P[p].copy()
+        face, b1, b2 = 0, 0.0, 0.0
         step = 0
         while step < MAX_STEPS:
             best = np.inf
             for f in range(F.shape[0]):
-                d2, c0, c1, c2 = _closest_on_triangle(x, y, z, V, F[f, 0], F[f, 1], F[f, 2])
+                d2, s, t = point_triangle_closest(x, V, F[f, 0], F[f, 1], F[f, 2])
                 if d2 < best:
-                    best, face, b0, b1, b2 = d2, f, c0, c1, c2
+                    best, face, b1, b2 = d2, f, s, t
             if best <= eps2:
                 break
             r = np.sqrt(best)
             cz = 2.0 * _uniform(state) - 1.0
             angle = 2.0 * np.pi * _uniform(state)
-            s = np.sqrt(max(0.0, 1.0 - cz * cz))
-            x += r * s * np.cos(angle)
-            y += r * s * np.sin(angle)
-            z += r * cz
+            sz = np.sqrt(max(0.0, 1.0 - cz * cz))
+            x[0] += r * sz * np.cos(angle)
+            x[1] += r * sz * np.sin(angle)
+            x[2] += r * cz
             step += 1
         steps[task] = step
         exit_face[task] = face
-        exit_bary[task, 0] = b0
+        exit_bary[task, 0] = 1.0 - b1 - b2
         exit_bary[task, 1] = b1
         exit_bary[task, 2] = b2
 
