@@ -50,7 +50,7 @@ __all__ = ["DEFAULT_REFINE", "DEFAULT_REFINE_2D", "bem_2d", "bem_3d", "bem_memor
            "refine_cage", "refine_polygon"]
 
 DEFAULT_REFINE = 2
-DEFAULT_REFINE_2D = 4
+DEFAULT_REFINE_2D = 6
 MAX_REFINE = 8
 SOLVER_NAME = "boundary elements, collocation at sub-face centroids, LU (LAPACK)"
 BASE_BYTES = 200 * 2**20  # the interpreter with numpy, scipy and numba loaded

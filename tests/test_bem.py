@@ -205,3 +205,23 @@ def test_cli_bem_names_the_solver(tmp_path, capsys):
     assert main(["weights", *args, "--refine", "1"]) == 2
     assert "--solver bem" in capsys.readouterr().err
     assert main(["weights", *args[:3], "mvc", *args[4:], "--solver", "bem"]) == 2
+
+
+def test_cli_bem_2d_image(tmp_path, capsys):
+    from PIL import Image
+
+    from precompute.io import save_polygon
+    from precompute.polygon import rect_polygon
+
+    Image.new("RGB", (64, 48), (200, 100, 50)).save(tmp_path / "image.png")
+    save_polygon(tmp_path / "poly.txt", rect_polygon(8, 8, 56, 40, 8))
+    out = tmp_path / "w.npz"
+    assert main(["weights", str(tmp_path / "image.png"), str(tmp_path / "poly.txt"), "-m",
+                 "harmonic", "--solver", "bem", "--grid", "16", "-o", str(out),
+                 "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    meta = json.loads(capsys.readouterr().out)["meta"]
+    assert meta["solver"]["dim"] == 2 and meta["solver"]["sub_faces"] == 8 * 64
+    assert meta["quality"]["exact"]["partition_of_unity"]["max"] <= EXACT_TOL
+    assert meta["quality"]["exact"]["min_weight"] >= NEG_TOL
