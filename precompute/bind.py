@@ -303,7 +303,7 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
         "solver": info,
         "timings": timings,
         "quality": quality,
-        "notes": list(cage.notes),
+        "notes": [*cage.notes, *info.pop("notes", [])],
         **(meta or {}),
     }
     if len(cage.raw_to_welded) != len(cage.vertices):

@@ -298,6 +298,8 @@ def cmd_weights(args):
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
+    for note in w.meta["notes"][len(cage.notes):]:
+        _say(args, f"note: {note}")
     for warning in sparse_warnings(q):
         print(f"warning: {args.output}: {warning}", file=sys.stderr)
     if q["points_outside"] and w.dim == 2:
@@ -334,6 +336,8 @@ def cmd_info(args):
         print("quality:")
         for line in format_report(w.meta["quality"]):
             print(line)
+    for note in w.meta.get("notes", []):
+        print(f"note: {note}")
     params = w.meta.get("parameters", {})
     timings = w.meta.get("timings", {})
     if params:

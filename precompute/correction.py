@@ -31,7 +31,7 @@ from numba import njit, prange
 
 from .numerics import JIT, block_range, n_blocks
 
-__all__ = ["CONSTRAINT_TOL", "correct", "green_offset", "top_k"]
+__all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k"]
 
 # A row counts as corrected when both identities hold to this, relative to the cage's
 # bounding-box diagonal (the sum of weights to this absolutely). Achieved residuals are
@@ -431,6 +431,35 @@ def correct(index, value, cage_vertices, points, *, positive=False, offset=None)
     k = index.shape[1]
     _, out_val, failed = _run(index, value, k, cage_vertices, points, positive, offset)
     return out_val, failed
+
+
+def correct_dense(dense, cage_vertices, points, *, rows=None, positive=False, offset=None,
+                  chunk=4096):
+    """``correct`` on every weight of dense rows (the support is all M vertices), in place.
+
+    Parameters
+    ----------
+    dense : (N, M) float64, the rows, corrected in place
+    cage_vertices : (M, d) float64
+    points : (N, d) float64
+    rows : (R,) int, optional; the rows to correct (default all)
+    positive, offset : as in ``correct`` (``offset`` (N, d))
+    chunk : rows corrected at a time (scratch is ``chunk`` x M)
+
+    Returns
+    -------
+    failed : (R,) bool, as in ``correct``
+    """
+    n, m = dense.shape
+    rows = np.arange(n) if rows is None else np.asarray(rows)
+    failed = np.zeros(rows.size, bool)
+    for lo in range(0, rows.size, chunk):
+        r = rows[lo:lo + chunk]
+        index = np.broadcast_to(np.arange(m), (r.size, m))
+        dense[r], failed[lo:lo + r.size] = correct(
+            index, dense[r], cage_vertices, points[r], positive=positive,
+            offset=None if offset is None else offset[r])
+    return failed
 
 
 def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None, candidates=None):

@@ -32,6 +32,10 @@ Discretisation
   that this makes negative (where the cage bends inside the cell) are set to zero and the
   row rescaled to sum one. Where a cut cell offers no such extension (no valid corner), the
   outside corners take the value of their nearest valid node: positive, first order.
+- Correction: every inside row then gets the smallest non-negative change that restores
+  partition of unity and linear reproduction exactly (``precompute.correction``), so cut
+  cells, clipped rows and the solver's tolerance leave no error in either identity;
+  ``reproduction_error_before_correction`` says how large it was.
 - Points outside the cage are counted (``points_outside``) and get mean value coordinates,
   which equal the hat functions on the cage as harmonic coordinates do: the weights stay
   continuous across the cage and reproduce linear functions, but outside they are an
@@ -46,6 +50,7 @@ import scipy.ndimage as ndi
 import scipy.sparse as sp
 
 from precompute import winding
+from precompute.correction import correct_dense
 from precompute.cutgrid import MARGIN, Grid, classify, find_cuts, neighbours
 from precompute.errors import InputError
 from precompute.gridsolve import SOLVER_NAME, BlockAMG, solve_columns
@@ -493,6 +498,14 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit):
     if interp.outside.any():
         W[interp.outside] = _outside_extension(points[interp.outside], Q_world, faces)
     inside_pts = ~interp.outside
+    # the solve holds the identities to its tolerance, cut cells to first order at worst:
+    # the smallest non-negative change makes every inside row exact
+    t0 = time.perf_counter()
+    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    before = np.linalg.norm(W @ Q_world - points, axis=1)[inside_pts] / diag
+    rows = np.flatnonzero(inside_pts)
+    failed = correct_dense(W, Q_world, points, rows=rows, positive=True)
+    timings["correction_s"] = time.perf_counter() - t0
     info = {
         "method": "harmonic",
         "dim": dim,
@@ -519,16 +532,36 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit):
         "points_in_cut_cells": int(interp.linear_cut.size + interp.nearest_only),
         "points_nearest_only": interp.nearest_only,
         "points_clipped": clipped,
+        "points_correction_failed": int(failed.sum()),
         "partition_of_unity_error": pou_before,
+        "reproduction_error_before_correction": float(before.max(initial=0.0)),
         "min_weight_inside": float(W[inside_pts].min()) if inside_pts.any() else None,
         "memory_estimate_bytes": int(estimate),
         "memory_limit_bytes": int(limit),
         "timings": timings,
         **class_info,
     }
+    info["notes"] = _cut_cell_notes(info)
     if progress is not None and (n_unk == 0 or m == 0):
         progress.update(n_pts)
     return W, info
+
+
+def _cut_cell_notes(info):
+    """What the cut cells and the correction did, for the file's notes."""
+    notes = []
+    n_cut = info["points_in_cut_cells"]
+    if n_cut:
+        notes.append(
+            f"harmonic: {n_cut} points lie in grid cells the cage cuts ({info['points_clipped']}"
+            f" had negative extended weights clipped, {info['points_nearest_only']} only "
+            "nearest-node values); every inside row is corrected to exact partition of unity "
+            "and linear reproduction (reproduction before the correction: up to "
+            f"{info['reproduction_error_before_correction']:.1e} of the cage size)")
+    if info["points_correction_failed"]:
+        notes.append(f"harmonic: {info['points_correction_failed']} inside points have no "
+                     "exact non-negative weights; their reproduction is only approximate")
+    return notes
 
 
 def _outside_extension(points, cage_vertices, faces):

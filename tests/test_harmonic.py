@@ -92,12 +92,48 @@ def test_quality_and_linear_reproduction_3d():
     assert max(errors) <= EXACT_TOL, errors
 
 
+@pytest.mark.parametrize("grid", [8, 12, 16, 24])
+def test_cut_cells_are_exact_and_positive(grid):
+    from precompute.cagegen import box_cage
+
+    # a thin plate: at grid 8 its thickness is a fifth of a cell
+    V, F = box_cage([0.0, 0.0, 0.0], [1.0, 1.0, 0.025], (4, 4, 1))
+    rng = np.random.default_rng(grid)
+    P = rng.uniform([0.001, 0.001, 0.001], [0.999, 0.999, 0.024], (400, 3))
+    W, info = harmonic_3d(P, V, F, grid=grid)
+    assert info["points_outside"] == 0 and info["points_in_cut_cells"] > 0
+    assert info["points_correction_failed"] == 0
+    assert np.abs(W.sum(axis=1) - 1.0).max() < 1e-13
+    assert np.linalg.norm(W @ V - P, axis=1).max() / diag(V) < 1e-13
+    assert W.min() >= 0.0
+    # before the correction the coarse cells were not exact; the notes say so
+    assert info["reproduction_error_before_correction"] > 1e-9
+    assert any("corrected to exact" in note for note in info["notes"])
+
+
+@pytest.mark.parametrize("grid", [8, 16])
+def test_cut_cells_are_exact_in_2d(grid):
+    P = u_polygon(leg=2.0) * np.array([1.0, 0.1])  # a flat U: legs a tenth of a cell wide
+    rng = np.random.default_rng(grid)
+    pts = np.array([0.0, 0.0]) + rng.uniform([0.0, 0.0], [3.0, 0.3], (2000, 2))
+    from precompute.winding import winding_number_2d
+
+    pts = pts[np.abs(winding_number_2d(pts, P)) > 0.5][:300]
+    W, info = harmonic_2d(pts, P, grid=grid)
+    assert info["points_outside"] == 0 and info["points_correction_failed"] == 0
+    assert np.abs(W.sum(axis=1) - 1.0).max() < 1e-13
+    assert np.linalg.norm(W @ P - pts, axis=1).max() / diag(P) < 1e-13
+    assert W.min() >= 0.0
+
+
 def test_info_is_json_and_complete():
     P, V, F = sphere_setup()
     _, info = harmonic_3d(P[:50], V, F, grid=12)
     text = json.dumps(info)
     for key in ("grid_shape", "cell_size", "solver", "iterations", "residual", "timings",
-                "points_outside", "memory_estimate_bytes", "partition_of_unity_error"):
+                "points_outside", "memory_estimate_bytes", "partition_of_unity_error",
+                "points_clipped", "points_nearest_only", "points_correction_failed",
+                "reproduction_error_before_correction", "notes"):
         assert key in info, key
     assert json.loads(text)["grid_shape"] == info["grid_shape"]
     assert info["error_bound"] <= info["tolerance"]
@@ -219,13 +255,13 @@ def test_locality_u_shape_3d():
 @pytest.mark.parametrize("name", PAIR_NAMES)
 def test_real_pairs_quality(name):
     V, _, CV, CF = load_pair(name)
-    W, info = harmonic_3d(V, CV, CF, grid=32)
-    assert info["points_outside"] == 0
-    assert np.abs(W.sum(axis=1) - 1.0).max() <= POU_TOL
-    assert W.min() >= NEG_TOL
-    # linear precision everywhere except in the few cells the grid cannot resolve
-    err = np.linalg.norm(W @ CV - V, axis=1) / diag(CV)
-    assert np.quantile(err, 0.95) <= EXACT_TOL
+    for grid in (16, 32):
+        W, info = harmonic_3d(V, CV, CF, grid=grid)
+        assert info["points_outside"] == 0 and info["points_correction_failed"] == 0
+        assert np.abs(W.sum(axis=1) - 1.0).max() <= 1e-13
+        assert W.min() >= 0.0
+        # linear precision everywhere, cells the grid cannot resolve included
+        assert np.linalg.norm(W @ CV - V, axis=1).max() / diag(CV) <= 1e-13
 
 
 # ---------------------------------------------------------------------------- memory
