@@ -21,7 +21,8 @@ from .progress import DEFAULT_CHUNK, iter_chunks
 from .quality import (PERTURBATION_AMPLITUDE, error_stats, merge_summaries, point_figures,
                       smooth_perturbation, store_and_report, summarise)
 
-__all__ = ["bind", "bind_sparse", "compute_coordinates", "inside_mask", "sparsify"]
+__all__ = ["bind", "bind_sparse", "compute_coordinates", "inside_mask", "solver_summary",
+           "sparsify"]
 
 STREAM_BYTES = 64 * 2**20  # dense float64 rows a sparse bind holds at a time
 
@@ -65,7 +66,8 @@ def inside_mask(points, cage_vertices, cage_faces):
 
 def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarray,
                         cage_faces: np.ndarray | None, *, grid: int | None = None,
-                        progress=None, inside: np.ndarray | None = None
+                        solver: str | None = None, refine: int | None = None, progress=None,
+                        inside: np.ndarray | None = None, inside_out: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray | None, dict]:
     """Run one coordinate family in float64 on plain arrays (no checks, no report).
 
@@ -77,11 +79,14 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     cage_faces : (F, 3) int triangles in 3D, outward; in 2D ignored (the polygon runs
         through the vertices in order)
     grid : int, optional; harmonic solve grid cells along the longest side
+    solver : {"grid", "bem"}, optional; the harmonic solver (default grid)
+    refine : int, optional; the boundary-element refinement (``solver="bem"``)
     progress : a tqdm-like bar (``update(n)``), optional
-    inside : (N,) bool array, optional; filled with which points are inside the cage
+    inside : (N,) bool, optional; ``inside_mask`` of the points (``solver="bem"``)
+    inside_out : (N,) bool array, optional; filled with which points are inside the cage
         (``inside_mask``). In 3D the kernels find it on the way: the mean value and Green
-        kernels sum the faces' solid angles alongside the coordinates, the harmonic solve
-        classifies the points from the grid's cut edges.
+        kernels sum the faces' solid angles alongside the coordinates, the harmonic grid
+        solve classifies the points from the grid's cut edges.
 
     Returns
     -------
@@ -100,9 +105,10 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     if method not in ("mvc", "green", "harmonic"):
         raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
     winding = None
-    if inside is not None and dim == 2:
-        inside[:] = inside_mask(points, cage_vertices, cage_faces)
-    elif inside is not None and method != "harmonic":
+    if inside_out is not None and (dim == 2 or solver == "bem"):
+        inside_out[:] = (inside_mask(points, cage_vertices, cage_faces) if inside is None
+                         else inside)
+    elif inside_out is not None and method != "harmonic":
         winding = np.empty(len(points))
     if method == "mvc":
         from . import mvc
@@ -110,8 +116,8 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
         if dim == 3:
             vw = mvc.mvc_3d(points, cage_vertices, cage_faces, progress=progress,
                             winding=winding)
-            if inside is not None:
-                inside[:] = np.abs(winding) > 0.5
+            if inside_out is not None:
+                inside_out[:] = np.abs(winding) > 0.5
             return vw, None, {}
         return mvc.mvc_2d(points, cage_vertices, progress=progress), None, {}
     if method == "green":
@@ -120,27 +126,38 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
         if dim == 3:
             phi, psi = green.green_3d(points, cage_vertices, cage_faces, progress=progress,
                                       winding=winding)
-            if inside is not None:
-                inside[:] = np.abs(winding) > 0.5
+            if inside_out is not None:
+                inside_out[:] = np.abs(winding) > 0.5
         else:
             phi, psi = green.green_2d(points, cage_vertices, progress=progress)
         return phi, psi, {}
+    if method == "harmonic" and solver == "bem":
+        from . import bem
+
+        kwargs = {} if refine is None else {"refine": refine}
+        if dim == 3:
+            weights, info = bem.bem_3d(points, cage_vertices, cage_faces, inside=inside,
+                                       progress=progress, **kwargs)
+        else:
+            weights, info = bem.bem_2d(points, cage_vertices, inside=inside, progress=progress,
+                                       **kwargs)
+        return weights, None, info
     from . import harmonic
 
     kwargs = {} if grid is None else {"grid": grid}
     if dim == 3:
-        outside = None if inside is None else np.empty(len(points), bool)
+        outside = None if inside_out is None else np.empty(len(points), bool)
         weights, info = harmonic.harmonic_3d(points, cage_vertices, cage_faces,
                                              progress=progress, outside=outside, **kwargs)
-        if inside is not None:
-            inside[:] = ~outside
+        if inside_out is not None:
+            inside_out[:] = ~outside
     else:
         weights, info = harmonic.harmonic_2d(points, cage_vertices, progress=progress,
                                              **kwargs)
     return weights, None, info
 
 
-def _dense_chunks(method, points, cage, grid, progress, info, timings):
+def _dense_chunks(method, points, cage, grid, progress, info, timings, harmonic_options):
     """Yield ``(slice, vertex_weights (c, M) float64, face_weights (c, F) or None)``
     covering the points, at most ``STREAM_BYTES`` of dense rows at a time."""
     n, m = points.shape[0], len(cage.vertices)
@@ -149,7 +166,8 @@ def _dense_chunks(method, points, cage, grid, progress, info, timings):
     if method == "harmonic":
         t0 = time.perf_counter()
         vw, _, solve_info = compute_coordinates(method, points, cage.vertices,
-                                                cage.cage_faces, grid=grid, progress=progress)
+                                                cage.cage_faces, grid=grid, progress=progress,
+                                                **harmonic_options)
         info.update(solve_info)
         timings["coordinates_s"] = time.perf_counter() - t0
         for sl in iter_chunks(n, chunk):
@@ -181,12 +199,14 @@ def _truncate(vw, cage_vertices, points, k, positive, offset):
 
 def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: np.ndarray,
                 grid: int | None = None, dtype=np.float32, progress=None,
-                timings: dict | None = None) -> tuple[Weights, dict, dict]:
+                timings: dict | None = None, harmonic_options: dict | None = None
+                ) -> tuple[Weights, dict, dict]:
     """The streamed sparse bind: compute, cut to ``k``, correct and report chunk by chunk.
 
     Rows are corrected to exact partition of unity and linear precision (Green: with the
     stored face term); harmonic rows of points inside the cage stay non-negative.
-    ``inside`` : (N,) bool, ``inside_mask`` of the points; ``timings`` gets the phases' times.
+    ``inside`` : (N,) bool, ``inside_mask`` of the points; ``timings`` gets the phases' times;
+    ``harmonic_options``: ``solver``, ``refine`` and ``inside`` for ``compute_coordinates``.
 
     Returns
     -------
@@ -209,7 +229,8 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
     parts = {name: [] for name in ("exact", "outside", "truncated", "stored", "deformation")}
     failed_in = failed_out = 0
     timings["correction_s"] = timings["quality_s"] = 0.0
-    for sl, vw, fw in _dense_chunks(method, points, cage, grid, progress, info, timings):
+    for sl, vw, fw in _dense_chunks(method, points, cage, grid, progress, info, timings,
+                                    harmonic_options or {}):
         t0 = time.perf_counter()
         P, ins = points[sl], inside[sl]
         offset = None
@@ -259,7 +280,33 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
     return stored, info, quality
 
 
+def solver_summary(method, solver, info):
+    """One line naming how the coordinates were computed and with which parameters."""
+    if method != "harmonic":
+        return "closed form"
+    if solver == "bem":
+        return (f"boundary elements, refine {info['refine']} ({info['sub_faces']} sub-"
+                f"{'faces' if info['dim'] == 3 else 'edges'}, LU)")
+    return f"grid {info['grid']} ({'x'.join(map(str, info['grid_shape']))} nodes, AMG-PCG)"
+
+
+def _check_solver(method, solver, refine):
+    """The harmonic solver to use (default grid); InputError for options that do not apply."""
+    if method != "harmonic":
+        if solver is not None or refine is not None:
+            raise InputError(f"--solver/--refine apply to -m harmonic only, not -m {method}")
+        return None
+    solver = solver or "grid"
+    if solver not in ("grid", "bem"):
+        raise InputError(f"--solver {solver}: use grid or bem")
+    if refine is not None and solver != "bem":
+        raise InputError(f"--refine {refine}: only for --solver bem (the grid solver takes "
+                         "--grid)")
+    return solver
+
+
 def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None,
+         solver: str | None = None, refine: int | None = None,
          sparse: int | None = None, dtype=np.float32, progress=None, meta: dict | None = None,
          inside: np.ndarray | None = None) -> Weights:
     """Compute the weights of ``points`` against ``cage`` and their quality report.
@@ -270,6 +317,8 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     points : (N, dim) float64
     cage : precompute.io.Cage
     grid : int, optional; harmonic grid resolution
+    solver : {"grid", "bem"}, optional; the harmonic solver (default grid)
+    refine : int, optional; the boundary-element refinement (``solver="bem"``)
     sparse : int >= 1, optional; keep K vertex weights per point, corrected to be exact
         (``bind_sparse``)
     dtype : numpy float dtype the weights are stored in
@@ -294,25 +343,31 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     if points.shape[1] != cage.dim:
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
     faces = cage.cage_faces
+    solver = _check_solver(method, solver, refine)
     timings = {}
     found = None
     if inside is None:
-        if sparse is None:
+        if sparse is None and solver != "bem":
             inside = found = np.empty(len(points), bool)
-        else:  # the streamed sparse bind needs it before the first chunk
+        else:  # the streamed sparse bind and the boundary-element solve need it first
             t0 = time.perf_counter()
             inside = inside_mask(points, cage.vertices, faces)
             timings["inside_test_s"] = time.perf_counter() - t0
+    harmonic_options = {"solver": solver, "refine": refine} if solver else {}
+    if solver and found is None:
+        harmonic_options["inside"] = inside
     if sparse is not None:
         if isinstance(sparse, bool) or int(sparse) != sparse or sparse < 1:
             raise InputError(f"--sparse {sparse}: K must be a whole number of at least 1")
         stored, info, quality = bind_sparse(method, points, cage, int(sparse), grid=grid,
                                             dtype=dtype, progress=progress, inside=inside,
-                                            timings=timings)
+                                            timings=timings,
+                                            harmonic_options=harmonic_options)
     else:
         t0 = time.perf_counter()
         vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                           progress=progress, inside=found)
+                                           progress=progress, inside_out=found,
+                                           **harmonic_options)
         timings["coordinates_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
@@ -321,14 +376,17 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
         stored = Weights(method, points, cage.vertices, faces, vertex_weights=stored_vw,
                          face_weights=stored_fw)
         timings["quality_s"] = time.perf_counter() - t0
+    quality["solver"] = solver_summary(method, solver, info)
     stored.meta = {
         "package_version": __version__,
-        "parameters": {"method": method, "grid": grid, "sparse": sparse,
-                       "dtype": np.dtype(dtype).name},
+        "parameters": {"method": method, "solver": solver,
+                       "grid": grid if solver != "bem" else None,
+                       "refine": info.get("refine") if solver == "bem" else None,
+                       "sparse": sparse, "dtype": np.dtype(dtype).name},
         "solver": info,
         "timings": timings,
         "quality": quality,
-        "notes": list(cage.notes),
+        "notes": [*cage.notes, *info.pop("notes", [])],
         **(meta or {}),
     }
     if len(cage.raw_to_welded) != len(cage.vertices):
