@@ -1,13 +1,14 @@
 """The README picture of the viewer window, and its frame times.
 
     xvfb-run -a python bench/screenshot_viewer.py [--out assets/pictures/viewer.png]
-                                                   [--size 640x480] [--frames 60]
+                                                   [--size 640x480] [--frames 60] [--no-panel]
 
 Binds the demo model to its cage with MVC, HC and GC, opens the viewer window (hidden)
 on it with the bent cage of the demo, selects the cage vertices at the bent end, frames
 the view and writes the window's pixels, overlay included. Then times frames with the
 window as it is and with the cage changing every frame (each then re-evaluates the
 deformation); prints a table and writes bench/results/viewer.json (or ``--json``).
+``--no-panel`` times the window without its panel.
 """
 import argparse
 import json
@@ -24,8 +25,9 @@ sys.path.insert(0, str(ROOT))
 from precompute import io  # noqa: E402
 from precompute.bind import bind  # noqa: E402
 from viewer import context  # noqa: E402
-from viewer.scene import Scene  # noqa: E402
+from viewer.app import Options  # noqa: E402
 from viewer.cli import parse_size  # noqa: E402
+from viewer.scene import Scene  # noqa: E402
 from viewer.window import ViewerWindow  # noqa: E402
 
 DEMO = ROOT / "assets" / "demo"
@@ -111,10 +113,12 @@ def main(argv=None):
     parser.add_argument("--size", default="640x480")
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--json", default=str(ROOT / "bench" / "results" / "viewer.json"))
+    parser.add_argument("--no-panel", action="store_true", help="the window without its panel")
     args = parser.parse_args(argv)
 
     scene, bent = demo_scene()
-    win = ViewerWindow(scene, size=parse_size(args.size), visible=False, pose=bent)
+    win = ViewerWindow(scene, size=parse_size(args.size), visible=False, pose=bent,
+                       options=Options(panel=not args.no_panel))
     try:
         app = win.app
         top = np.argsort(scene.rest[:, 1])[-TOP_VERTICES:]  # the end the bend carried
@@ -128,6 +132,7 @@ def main(argv=None):
         result = {**gl_facts(win),
                   "points": len(scene.points), "triangles": len(scene.faces),
                   "cage_vertices": len(scene.rest), "frames": args.frames,
+                  "panel": not args.no_panel,
                   "timing": "mean wall time of a frame with ctx.finish() (no swap, hidden "
                             "window); deformation = the deformer's last update",
                   "results": rows}

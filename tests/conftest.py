@@ -234,17 +234,18 @@ def click(win, at, mods=0, button=None):
 
 
 @contextlib.contextmanager
-def open_window(model, weights, size, out_dir, ctx=None):
+def open_window(model, weights, size, out_dir, ctx=None, panel=False):
     """A window on ``model`` and the ``weights`` files, closed on exit; files go to
     ``out_dir``. With ``ctx`` (the headless context) the headless twin on it, else a
-    hidden glfw window (the ``display`` fixture must be up). Asserts that no GL error is
+    hidden glfw window (the ``display`` fixture must be up). The panel is hidden unless
+    ``panel`` (it would cover what tests click and compare). Asserts that no GL error is
     left when the block ends without one."""
     from viewer.app import Options
     from viewer.scene import load_scene
     from viewer.window import HeadlessWindow, ViewerWindow
 
     scene = load_scene(model, weights)
-    options = dict(options=Options(out_dir=out_dir), clock=FakeClock())
+    options = dict(options=Options(out_dir=out_dir, panel=panel), clock=FakeClock())
     if ctx is not None:
         win = HeadlessWindow(scene, ctx, size=size, **options)
         try:

@@ -13,6 +13,8 @@ from typing import Callable
 
 import glfw
 
+from .editor import EditError
+
 MODIFIERS = {"Ctrl": glfw.MOD_CONTROL, "Shift": glfw.MOD_SHIFT, "Alt": glfw.MOD_ALT}
 KEY_NAMES = {
     "Space": glfw.KEY_SPACE, "Enter": glfw.KEY_ENTER, "Numpad Enter": glfw.KEY_KP_ENTER,
@@ -24,6 +26,12 @@ KEY_NAMES = {
     **{chr(c): getattr(glfw, f"KEY_{chr(c)}") for c in range(ord("A"), ord("Z") + 1)},
     **{str(n): getattr(glfw, f"KEY_{n}") for n in range(10)},
 }
+TYPED_KEYS = {**{glfw.KEY_0 + k: str(k) for k in range(10)},
+              **{glfw.KEY_KP_0 + k: str(k) for k in range(10)},
+              glfw.KEY_PERIOD: ".", glfw.KEY_KP_DECIMAL: ".", glfw.KEY_MINUS: "-",
+              glfw.KEY_KP_SUBTRACT: "-", glfw.KEY_BACKSPACE: "\b"}
+"""The keys that type a transform's amount."""
+TRANSFORM_KEYS = {glfw.KEY_G: "grab", glfw.KEY_R: "rotate", glfw.KEY_S: "scale"}
 ARROWS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 """Screen directions (x right, y down) of the keys Left, Right, Up, Down."""
 
@@ -147,6 +155,7 @@ ACTIONS = [
             *_toggle("xray")),
     _action("help", "key help", ["H", "F1"], "view", *_toggle("help")),
     _action("status", "status overlay", ["I"], "view", *_toggle("overlay")),
+    _action("panel", "the panel", ["F2"], "view", *_toggle("panel")),
     _action("step", "orbit by a step", ["Left", "Right", "Up", "Down"], "camera",
             lambda a, k: a.stage.step(*ARROWS[k], large=False), repeat=True),
     _action("large_step", "pan by a step",
@@ -222,3 +231,43 @@ class ActionTable:
     def help_rows(self):
         """(keys, label) rows of the key help."""
         return [(a.key_text, a.label) for a in self.shown()]
+
+
+def transform_key(app, key, action):
+    """A key while a transform is in progress: lock an axis, type the amount, or switch
+    between grab, rotate and scale (Enter and Esc are the table's confirm and cancel)."""
+    e, frame = app.editor, app.view_frame()
+    if action == glfw.REPEAT and key != glfw.KEY_BACKSPACE:
+        return
+    text = TYPED_KEYS.get(key)
+    if key in (glfw.KEY_X, glfw.KEY_Y, glfw.KEY_Z):
+        if app.stage.dim == 2 and e.transform.kind == "rotate":
+            app.say("a 2D rotation is in the image plane: no axis to lock")
+            return
+        e.set_axis(key - glfw.KEY_X, frame)
+    elif text is not None:
+        e.type_text(text, frame)
+    elif key in TRANSFORM_KEYS and not e.transform.implicit:
+        start = e.transform.start
+        e.cancel()
+        e.begin(TRANSFORM_KEYS[key], start, frame)
+        e.update(app.pointer.cursor, frame)
+
+
+# the panel's edits (``App.attempt``)
+
+def show_influence(app, index):
+    """Colour by the weights of cage vertex ``index`` (selected and made active)."""
+    e = app.editor
+    if not 0 <= index < e.n_vertices:
+        raise EditError(f"vertex {index}: the cage has vertices 0..{e.n_vertices - 1}")
+    e.select([index])
+    e.view.influence = True
+
+
+def move_vertex(app, index, position):
+    """Put cage vertex ``index`` at ``position`` (dim,), one undo step."""
+    pose = app.editor.cage.copy()
+    pose[index] = position
+    app.stop_playback()
+    app.editor.set_pose(pose)

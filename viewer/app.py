@@ -24,9 +24,10 @@ import numpy as np
 from precompute.errors import InputError
 
 from . import anim, context, files, hud, shaders
-from .actions import ACTIONS, ActionTable
+from .actions import ACTIONS, ActionTable, transform_key
 from .deformer import MEMORY_LIMIT
 from .editor import EditError, Editor
+from .panel import Panel
 from .pointer import Pointer
 from .render import SAMPLES
 from .scene import ImageScene
@@ -37,11 +38,6 @@ from .target import RenderTarget
 MESSAGE_SECONDS = 6.0
 FRAME_TIME_WINDOW = 30
 """Frames the reported frame time is the median of."""
-TYPED_KEYS = {**{glfw.KEY_0 + k: str(k) for k in range(10)},
-              **{glfw.KEY_KP_0 + k: str(k) for k in range(10)},
-              glfw.KEY_PERIOD: ".", glfw.KEY_KP_DECIMAL: ".", glfw.KEY_MINUS: "-",
-              glfw.KEY_KP_SUBTRACT: "-", glfw.KEY_BACKSPACE: "\b"}
-TRANSFORM_KEYS = {glfw.KEY_G: "grab", glfw.KEY_R: "rotate", glfw.KEY_S: "scale"}
 
 
 @dataclass
@@ -59,6 +55,7 @@ class Options:
     samples : int, multisampling of the view (as ``render --samples``)
     path : "auto", "shader" or "cpu", the deformer's path
     memory_limit : int, bytes of GPU memory per deformer
+    panel : bool, whether the panel shows at start (F2 toggles it)
     """
 
     out_dir: Path | None = None
@@ -69,6 +66,7 @@ class Options:
     samples: int = SAMPLES
     path: str = "auto"
     memory_limit: int = MEMORY_LIMIT
+    panel: bool = True
 
 
 def guarded(handler):
@@ -115,6 +113,7 @@ class App(context.GPUObjects):
         self.messages = []
         self._frame_times = collections.deque(maxlen=FRAME_TIME_WINDOW)
         self.editor = Editor(scene.rest, scene.labels, pose)
+        self.editor.view.panel = self.options.panel
         self.sequence = anim.PoseSequence()
         self.playback = anim.Playback()
         self.pointer = Pointer(self)
@@ -127,6 +126,7 @@ class App(context.GPUObjects):
             self.actions = ActionTable(ACTIONS, self.stage.action_labels,
                                        hidden=self.stage.unsupported)
             self.hud = self._keep(hud.Hud(ctx, scale))
+            self.panel = self._keep(Panel(ctx, scale))
         except BaseException:
             self.release()
             raise
@@ -236,6 +236,8 @@ class App(context.GPUObjects):
         if scene_texture is not None:
             self.hud.copy(scene_texture, self.size)
         self.hud.draw(self, self.size)
+        if self.editor.view.panel:
+            self.panel.draw(self, self.size)
         # waiting for the GPU makes the reported time the frame's, not just its commands'
         self.ctx.finish()
         self._frame_times.append(time.perf_counter() - start)
@@ -254,19 +256,39 @@ class App(context.GPUObjects):
     def box(self, corner_a, corner_b):
         return self.stage.box(self.sync(), self.editor.method, corner_a, corner_b)
 
+    def _panel_takes(self, press=None):
+        """Whether the panel (when shown) takes a mouse event at the cursor: a press or
+        a scroll over it, a release of a press it took."""
+        panel = self.panel
+        if not self.editor.view.panel:
+            return False
+        return panel.over(self.pointer.cursor) if press in (None, True) else panel.captured
+
     @guarded
     def on_mouse_button(self, button, action, mods):
         """A glfw mouse button event at the last cursor position."""
+        if action in (glfw.PRESS, glfw.RELEASE) and self._panel_takes(action == glfw.PRESS):
+            self.panel.mouse_button(button, action == glfw.PRESS)
+            return
         self.pointer.button(button, action, mods)
 
     @guarded
     def on_cursor(self, x, y):
         """The cursor moved to ``(x, y)`` framebuffer pixels."""
+        self.panel.mouse_move(x, y)
         self.pointer.move(x, y)
 
     @guarded
     def on_scroll(self, dx, dy):
+        if self._panel_takes():
+            self.panel.scroll(dx, dy)
+            return
         self.stage.scroll(dy, self.pointer.cursor)
+
+    @guarded
+    def on_char(self, codepoint):
+        """A typed character (the panel's number fields read them)."""
+        self.panel.char(codepoint)
 
     @guarded
     def on_resize(self, width, height):
@@ -280,12 +302,16 @@ class App(context.GPUObjects):
     @guarded
     def on_key(self, key, action, mods):
         """A glfw key event: a transform's modal keys, else the action table's."""
+        if self.editor.view.panel:
+            self.panel.key(key, action != glfw.RELEASE, mods)
+            if self.panel.typing:
+                return
         if action not in (glfw.PRESS, glfw.REPEAT):
             return
         found = self.actions.lookup(key, mods)
         if self.editor.transform is not None:
             if found is None or found[0].name not in ("confirm", "cancel"):
-                self._transform_key(key, action)
+                transform_key(self, key, action)
                 return
         if found is None or (action == glfw.REPEAT and not found[0].repeat):
             return
@@ -296,29 +322,16 @@ class App(context.GPUObjects):
         """Run action ``name`` as if its key ``k`` were pressed (the panel's buttons)."""
         self.perform(name, k)
 
+    @guarded
+    def attempt(self, edit, *args):
+        """Run ``edit(self, *args)`` (a panel's edit), its errors becoming messages."""
+        edit(self, *args)
+
     def perform(self, name, k=0):
         if name in self.stage.unsupported:
             self.say(self.stage.unsupported[name])
             return
         self.actions.by_name[name].run(self, k)
-
-    def _transform_key(self, key, action):
-        e, frame = self.editor, self.view_frame()
-        if action == glfw.REPEAT and key != glfw.KEY_BACKSPACE:
-            return
-        text = TYPED_KEYS.get(key)
-        if key in (glfw.KEY_X, glfw.KEY_Y, glfw.KEY_Z):
-            if self.stage.dim == 2 and e.transform.kind == "rotate":
-                self.say("a 2D rotation is in the image plane: no axis to lock")
-                return
-            e.set_axis(key - glfw.KEY_X, frame)
-        elif text is not None:
-            e.type_text(text, frame)
-        elif key in TRANSFORM_KEYS and not e.transform.implicit:
-            start = e.transform.start
-            e.cancel()
-            e.begin(TRANSFORM_KEYS[key], start, frame)
-            e.update(self.pointer.cursor, frame)
 
     # ---------------------------------------------------------------------------------
     # what the actions do (viewer.actions)

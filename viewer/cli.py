@@ -135,6 +135,8 @@ def add_view_parser(sub):
                    help="where positions are computed (as for render)")
     p.add_argument("--gpu-memory", type=float, default=None, metavar="GIB",
                    help="GPU memory each weights file may take, in GiB (default 4)")
+    p.add_argument("--no-panel", action="store_true",
+                   help="start with the panel hidden (F2 shows it; every control has a key)")
     p.set_defaults(run=cmd_view)
 
 
@@ -357,7 +359,7 @@ def cmd_view(args):
     options = Options(out_dir=out_dir, pose_file=args.pose_file, poses=args.poses,
                       mesh_format=args.format, fps=args.fps, samples=args.samples,
                       path=args.path, memory_limit=MEMORY_LIMIT if args.gpu_memory is None
-                      else int(args.gpu_memory * 2**30))
+                      else int(args.gpu_memory * 2**30), panel=not args.no_panel)
     window = ViewerWindow(scene, **({"size": size} if size else {}), options=options,
                           pose=pose, camera=camera)
     try:

@@ -43,6 +43,7 @@ class ViewOptions:
     help: bool = False
     overlay: bool = True
     xray: bool = False
+    panel: bool = True
 
 
 @dataclass

@@ -55,7 +55,7 @@ class Hud(Overlay):
         view = app.editor.view
         if view.overlay:
             self.panel("status", status_lines(app), size)
-        if view.help:
+        if view.help and not view.panel:  # with the panel, the help is its Keys section
             self.panel("help", help_lines(app), size, corner="top-right")
         messages = app.recent_messages()
         if messages:

@@ -67,6 +67,9 @@ class WindowEvents:
     def on_scroll(self, dx, dy):
         self.app.on_scroll(dx, dy)
 
+    def on_char(self, codepoint):
+        self.app.on_char(codepoint)
+
     def screenshot(self):
         """(H, W, 4) uint8: a fresh frame of the window's framebuffer, top row first."""
         self.frame()
@@ -161,6 +164,7 @@ class ViewerWindow(WindowEvents):
             b, action, mods))
         glfw.set_cursor_pos_callback(h, lambda _w, x, y: self.on_cursor(x, y))
         glfw.set_scroll_callback(h, lambda _w, dx, dy: self.on_scroll(dx, dy))
+        glfw.set_char_callback(h, lambda _w, codepoint: self.on_char(codepoint))
         glfw.set_framebuffer_size_callback(h, lambda _w, w, hh: self.on_framebuffer_size(w, hh))
         glfw.set_window_refresh_callback(h, lambda _w: self._safe_frame())
 

@@ -1,0 +1,241 @@
+"""viewer.panel: the ImGui panel drives the app, through its widgets and its action queue.
+
+Clicks and typing go through ImGui's own input (the window's handlers, then frames), on
+the headless twin; one test shows the panel in a real window under Xvfb.
+"""
+import glfw
+import numpy as np
+import pytest
+
+from conftest import BOTH_WINDOWS, ROOT, open_window, press, window_context
+from precompute import grid2d, io
+from precompute.bind import bind
+
+DEMO = ROOT / "assets" / "demo"
+SIZE = (760, 800)
+
+
+@pytest.fixture(scope="module")
+def demo_files(tmp_path_factory):
+    """The demo model bound twice with MVC (two files, so there are methods to switch)."""
+    folder = tmp_path_factory.mktemp("demo")
+    points, faces = io.load_mesh(DEMO / "model.obj")
+    w = bind("mvc", points, io.load_cage(DEMO / "cage.obj"))
+    paths = [folder / "first.npz", folder / "second.npz"]
+    for path in paths:
+        io.save_weights(path, w)
+    return {"model": DEMO / "model.obj", "weights": paths}
+
+
+@pytest.fixture
+def window(request, demo_files, tmp_path):
+    ctx = window_context(request)
+    with open_window(demo_files["model"], demo_files["weights"], SIZE, tmp_path, ctx,
+                     panel=True) as win:
+        win.frame()  # the panel lays itself out once before it can be clicked
+        yield win
+
+
+def centre(win, name):
+    x0, y0, x1, y1 = win.app.panel.rects[name]
+    return (x0 + x1) / 2.0, (y0 + y1) / 2.0
+
+
+def scroll_to(win, name, tries=40):
+    """Scroll the panel with the wheel until widget ``name`` is inside it."""
+    panel = win.app.panel
+    for _ in range(tries):
+        win.frame()
+        top, bottom = panel.window_rect[1] + 30, panel.window_rect[3] - 10
+        y0, y1 = panel.rects[name][1], panel.rects[name][3]
+        if y0 >= top and y1 <= bottom:
+            return
+        x0, y_top, x1, _ = panel.window_rect
+        win.on_cursor((x0 + x1) / 2, y_top + 40)
+        win.on_scroll(0.0, -1.0 if y1 > bottom else 1.0)
+    raise AssertionError(f"{name} did not scroll into the panel")
+
+
+def panel_click(win, name):
+    """Click the widget ``name`` through the window's handlers (scrolled into view first,
+    in a frame laid out for the app as it is now)."""
+    scroll_to(win, name)
+    win.on_cursor(*centre(win, name))
+    win.frame()
+    win.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.PRESS, 0)
+    win.frame()
+    win.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.RELEASE, 0)
+    win.frame()  # the click lands, the queued action runs after this frame is drawn
+
+
+def panel_key(win, key, mods=0):
+    """Press and release ``key``, with Ctrl held around it for ``MOD_CONTROL``."""
+    steps = [(key, glfw.PRESS), (key, glfw.RELEASE)]
+    if mods & glfw.MOD_CONTROL:
+        steps = [(glfw.KEY_LEFT_CONTROL, glfw.PRESS), *steps, (glfw.KEY_LEFT_CONTROL,
+                                                                glfw.RELEASE)]
+    for k, action in steps:
+        win.on_key(k, action, mods)
+        win.frame()
+
+
+def panel_type(win, text):
+    """Select the active text field's content and type ``text`` over it, then Enter, a
+    frame after each event (ImGui takes queued input a step per frame)."""
+    panel_key(win, glfw.KEY_A, glfw.MOD_CONTROL)
+    for ch in text:
+        win.on_char(ord(ch))
+        win.frame()
+    panel_key(win, glfw.KEY_ENTER)
+    win.frame()
+
+
+def test_buttons_and_check_boxes_run_their_actions(window, tmp_path):
+    app = window.app
+    view = app.editor.view
+    panel_click(window, "show_cage")
+    assert not view.show_cage
+    panel_click(window, "show_cage")
+    assert view.show_cage
+    panel_click(window, "wireframe")
+    assert view.model_wireframe
+    panel_click(window, "method:1")
+    assert app.editor.method == 1
+    panel_click(window, "screenshot")
+    assert (tmp_path / "model_screenshot_000.png").exists()
+    panel_click(window, "select_all")
+    assert app.editor.selected.all()
+    panel_click(window, "add_keyframe")
+    pose = app.editor.cage.copy()
+    pose[0] += 0.2
+    app.editor.set_pose(pose)
+    panel_click(window, "add_keyframe")
+    assert len(app.sequence) == 2
+    panel_click(window, "play")
+    assert app.playback.playing
+    panel_click(window, "play")
+    assert not app.playback.playing
+    app.options.fps = 2.0
+    panel_click(window, "export")
+    assert (tmp_path / "model.gif").exists()
+    panel_click(window, "undo")
+    np.testing.assert_array_equal(app.editor.cage, app.scene.rest)
+    panel_click(window, "save")
+    assert app.output_paths()["model"].exists()
+
+
+def test_the_panel_takes_the_mouse_over_it_and_leaves_the_view_alone(window):
+    app = window.app
+    camera = app.camera
+    x0, y0, x1, y1 = app.panel.window_rect
+    inside = ((x0 + x1) / 2, y1 - 4)
+    window.on_cursor(*inside)
+    window.frame()
+    window.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.PRESS, 0)
+    window.on_cursor(inside[0] - 60, inside[1] - 40)
+    window.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.RELEASE, 0)
+    window.on_scroll(0.0, 1.0)
+    assert app.camera is camera  # no orbit, no zoom
+    # outside it the view orbits as before
+    window.on_cursor(20.0, y1 - 20)
+    window.frame()
+    window.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.PRESS, 0)
+    window.on_cursor(60.0, y1 - 20)
+    window.on_mouse_button(glfw.MOUSE_BUTTON_LEFT, glfw.RELEASE, 0)
+    assert app.camera is not camera
+
+
+def test_typed_numbers_move_a_vertex_and_pick_the_influence(window):
+    app = window.app
+    rest = app.scene.rest.copy()
+    app.editor.select([5])
+    window.frame()
+    panel_click(window, "position:5")  # the row's middle field, y, has the keyboard now
+    assert app.panel.typing
+    panel_type(window, "1.25")
+    assert app.editor.cage[5, 1] == pytest.approx(1.25)
+    np.testing.assert_allclose(app.editor.cage[5, [0, 2]], rest[5, [0, 2]], rtol=1e-6)
+    others = np.arange(len(rest)) != 5
+    np.testing.assert_array_equal(app.editor.cage[others], rest[others])
+    assert not app.editor.selected.all()  # Ctrl+A went to the field, not to select-all
+    press(window, glfw.KEY_Z, glfw.MOD_CONTROL)  # one undo step
+    np.testing.assert_array_equal(app.editor.cage, rest)
+
+    panel_click(window, "vertex")
+    panel_type(window, "7")
+    assert app.editor.active == 7 and app.editor.view.influence
+    from viewer.actions import show_influence
+
+    app.attempt(show_influence, 10_000)
+    assert "vertex 10000" in app.messages[-1][0]
+
+
+def test_every_action_is_a_button_under_keys(window, tmp_path):
+    app = window.app
+    press(window, glfw.KEY_H)  # opens the Keys section
+    window.frame()
+    shown = {a.name for a in app.actions.shown()}
+    assert {f"key:{name}" for name in shown} <= set(app.panel.rects)
+    panel_click(window, "key:cage_edges")
+    assert not app.editor.view.cage_edges
+    panel_click(window, "key:panel")
+    assert not app.editor.view.panel
+    press(window, glfw.KEY_F2)
+    assert app.editor.view.panel
+
+
+def test_the_panel_is_drawn_and_goes_with_f2(window):
+    press(window, glfw.KEY_I)  # the status overlay (its frame time changes) off
+    shown = window.screenshot()
+    x0, y0, x1, y1 = (int(v) for v in window.app.panel.window_rect)
+    press(window, glfw.KEY_F2)
+    hidden = window.screenshot()
+    differs = np.abs(shown.astype(int) - hidden).max(axis=-1) > 32
+    assert differs[y0:y1, x0:x1].mean() > 0.3  # text, widgets and the panel's background
+    assert not differs[:, :x0 - 2].any()  # nothing else moved
+
+
+@BOTH_WINDOWS
+def test_screenshot_shows_the_panel(window, tmp_path):
+    """The panel in a window's pixels: its dark background where it lies."""
+    path = window.app.screenshot(tmp_path / "shot.png")
+    image = io.load_image(path)
+    x0, y0, x1, y1 = (int(v) for v in window.app.panel.window_rect)
+    region = image[y0 + 30:y1 - 10, x0 + 10:x1 - 10, :3].astype(int)
+    assert region.mean() < 90 and np.ptp(region) > 120  # dark, with light text
+
+
+def test_without_the_panel_nothing_of_it_is_drawn(demo_files, gl_ctx, tmp_path):
+    from viewer.app import Options
+    from viewer.scene import load_scene
+    from viewer.window import HeadlessWindow
+
+    scene = load_scene(demo_files["model"], demo_files["weights"])
+    with HeadlessWindow(scene, gl_ctx, size=SIZE, options=Options(out_dir=tmp_path,
+                                                                  panel=False)) as win:
+        plain = win.screenshot()
+        assert not win.app.panel.rects
+        press(win, glfw.KEY_F2)
+        assert np.abs(win.screenshot().astype(int) - plain).max() > 32
+
+
+def test_a_2d_panel_has_no_3d_toggles_and_edits_two_numbers(gl_ctx, tmp_path):
+    from viewer.scene import load_image_scene
+    from viewer.window import HeadlessWindow
+
+    image = io.load_image(DEMO / "checker.png")
+    height, width = image.shape[:2]
+    polygon = io.load_polygon(DEMO / "polygon.txt")
+    points, shape = grid2d.grid_points(width, height, 16)
+    w = bind("mvc", points, io.Cage(polygon, None, np.arange(len(polygon))),
+             meta={"image_size": [width, height], "grid_shape": list(shape)})
+    io.save_weights(tmp_path / "w.npz", w)
+    scene = load_image_scene(DEMO / "checker.png", [tmp_path / "w.npz"])
+    with HeadlessWindow(scene, gl_ctx, size=SIZE) as win:
+        win.app.editor.select([2])
+        win.frame()
+        rects = win.app.panel.rects
+        assert "influence" not in rects and "xray" not in rects and "vertex" not in rects
+        assert "position:2" in rects and "show_cage" in rects
+        panel_click(win, "show_cage")
+        assert not win.app.editor.view.show_cage
