@@ -49,7 +49,8 @@ def build_parser():
                    "harmonic solves on its own 256-cell grid); harmonic 3D: solve grid "
                    "cells along the cage's longest side (default 64)")
     p.add_argument("--sparse", type=int, default=None, metavar="K",
-                   help="store only the K largest weights per point (renormalised)")
+                   help="store K weights per point: the largest, corrected so that the rest pose "
+                   "stays exact (harmonic: non-negative)")
     p.add_argument("--dtype", choices=["float32", "float64"], default="float32",
                    help="storage precision of the weights (computed in float64; default "
                    "float32, what the GPU reads)")
@@ -247,7 +248,7 @@ def cmd_weights(args):
     from . import io
     from .bind import bind, inside_mask
     from .progress import make_bar
-    from .quality import format_report
+    from .quality import format_report, sparse_warnings
 
     if args.threads is not None:
         import numba
@@ -297,6 +298,8 @@ def cmd_weights(args):
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
+    for warning in sparse_warnings(q):
+        print(f"warning: {args.output}: {warning}", file=sys.stderr)
     if q["points_outside"] and w.dim == 2:
         _say(args, f"note: {q['points_outside']} of {w.n_points} grid points lie outside the "
              "polygon; the image there is left out of the warp")
@@ -313,32 +316,12 @@ def _is_2d(model):
     return is_image_path(model)
 
 
-def describe(w, path):
-    """A JSON-serialisable summary of a weights file."""
-    arrays = {k: getattr(w, k) for k in ("points", "cage_vertices", "cage_faces",
-                                         "vertex_weights", "vertex_index", "vertex_value",
-                                         "face_weights", "model_faces")}
-    return {
-        "file": str(path),
-        "method": w.method,
-        "dim": w.dim,
-        "points": w.n_points,
-        "cage_vertices": w.n_cage,
-        "cage_faces": w.n_faces(),
-        "form": "sparse" if w.sparse else "dense",
-        "arrays": {k: {"shape": list(v.shape), "dtype": str(v.dtype)}
-                   for k, v in arrays.items() if v is not None},
-        "bytes": int(sum(v.nbytes for v in arrays.values() if v is not None)),
-        "meta": w.meta,
-    }
-
-
 def cmd_info(args):
     from . import io
     from .quality import format_report
 
     w = io.load_weights(args.weights)
-    d = describe(w, args.weights)
+    d = io.describe_weights(w, args.weights)
     if args.json:
         print(json.dumps(d, indent=2, sort_keys=True))
         return 0
