@@ -268,7 +268,11 @@ def window_context(request):
     headless twin) unless the test parametrizes the fixture indirectly with "glfw" (a
     hidden window under the X display)."""
     if getattr(request, "param", "headless") == "headless":
-        return request.getfixturevalue("gl_ctx")
+        from viewer.context import make_current
+
+        ctx = request.getfixturevalue("gl_ctx")
+        make_current(ctx)  # a test before may have made and released a context of its own
+        return ctx
     request.getfixturevalue("display")
     return None
 
