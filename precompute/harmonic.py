@@ -172,7 +172,7 @@ class _Interpolation:
     outside the cage, outside corners take the value of their nearest valid node.
     """
 
-    def __init__(self, grid, cuts, system, points, Q, faces, m):
+    def __init__(self, grid, cuts, system, points, Q, Q_world, faces, m):
         dim = grid.dim
         gp = grid.to_grid(points)
         cell = np.clip(np.floor(gp), 0, np.array(grid.shape) - 2).astype(np.int64)
@@ -188,7 +188,9 @@ class _Interpolation:
         idx = np.nonzero(check)[0]
         if idx.size:
             if dim == 3:
-                w = winding.winding_number_3d(gp[idx], Q, faces)
+                # in the file's coordinates, as ``bind.inside_mask``: a point on the cage
+                # then classifies exactly as the quality report counts it
+                w = winding.winding_number_3d(points[idx], Q_world, faces)
             else:
                 w = winding.winding_number_2d(gp[idx], Q)
             self.outside[idx] = w <= 0.5
@@ -461,7 +463,7 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit, o
     del inside
     timings["assemble_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    interp = _Interpolation(grid, cuts, system, points, Q, faces, m)
+    interp = _Interpolation(grid, cuts, system, points, Q, Q_world, faces, m)
     del cuts
     timings["interpolation_setup_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -561,7 +561,7 @@ def validate_weights(w, path):
         if arr.ndim != len(shape) or any(s not in (-1, a) for s, a in zip(shape, arr.shape)):
             want = "(" + ", ".join("*" if s == -1 else str(s) for s in shape) + ")"
             raise InputError(f"{where} {key!r} has shape {arr.shape}, expected {want}")
-        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+        if arr.dtype.kind == "f" and not _all_finite(arr):
             raise InputError(f"{where} {key!r} holds NaN or infinite values; recompute the file")
 
     if w.method not in METHODS:
@@ -634,6 +634,12 @@ def describe_weights(w: Weights, path: str | Path | None = None) -> dict:
         "bytes": int(sum(v.nbytes for v in arrays.values() if v is not None)),
         "meta": w.meta,
     }
+
+
+def _all_finite(arr, block_bytes=1 << 24):
+    """``np.isfinite(arr).all()`` over blocks of rows, with no full-size temporary."""
+    rows = max(1, block_bytes // max(1, arr[:1].nbytes))
+    return all(np.isfinite(arr[i:i + rows]).all() for i in range(0, max(len(arr), 1), rows))
 
 
 def check_points_match(w, points, weights_path, model_path):

@@ -293,3 +293,19 @@ def test_bad_grid_is_an_input_error():
     P, V, F = sphere_setup()
     with pytest.raises(InputError, match="--grid"):
         harmonic_3d(P, V, F, grid=2)
+
+
+def test_the_solve_classifies_points_as_the_winding_number_does():
+    """The solve's inside/outside of the points (cut edges, the winding number only in cut
+    cells) is what ``inside_mask`` gives, on the cage too."""
+    from precompute.winding import winding_number_3d
+
+    sphere = trimesh.creation.icosphere(2)
+    rng = np.random.default_rng(5)
+    V = sphere.vertices * rng.uniform(0.6, 1.2, len(sphere.vertices))[:, None]
+    F = np.asarray(sphere.faces)
+    points = np.vstack([rng.uniform(-1.3, 1.3, (1500, 3)), V, V[F].mean(axis=1)])
+    outside = np.empty(len(points), bool)
+    harmonic_3d(points, V, F, grid=16, outside=outside)
+    np.testing.assert_array_equal(outside, np.abs(winding_number_3d(points, V, F)) <= 0.5)
+    assert 0 < outside.sum() < len(points)
