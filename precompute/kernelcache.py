@@ -21,7 +21,8 @@ from pathlib import Path
 METHOD_NAMES = {"mvc": "mean value", "green": "Green", "harmonic": "harmonic"}
 
 # The kernels each step of `weights` compiles, by (module, function), and about how long
-# compiling that step takes on two cores (measured with an empty cache, README).
+# compiling that step takes on two cores: first 42-point runs with an empty cache, less the
+# cached run (README).
 _SHARED = {3: [("cage", "_intersecting_pairs"), ("rowfigures", "rounded_figures")],
            2: [("winding", "_winding_2d_kernel"), ("rowfigures", "rounded_figures")]}
 _METHOD = {("mvc", 3): [("mvc", "_mvc_kernel_3d")],
@@ -30,7 +31,7 @@ _METHOD = {("mvc", 3): [("mvc", "_mvc_kernel_3d")],
            ("green", 2): [("green", "_green_2d_kernel")],
            ("harmonic", 3): [("cutgrid", "_crossings_3d"), ("gridsolve", "_step")],
            ("harmonic", 2): [("cutgrid", "_crossings_2d"), ("gridsolve", "_step")]}
-COMPILE_SECONDS = {"shared": 10, "mvc": 8, "green": 15, "harmonic": 20}
+COMPILE_SECONDS = {"shared": 10, "mvc": 8, "green": 12, "harmonic": 5}
 
 
 def is_cached(dispatcher):
