@@ -218,17 +218,24 @@ def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
             for j in range(k):
                 x[j] = xs[j]
             return True
-    if _nnls(A, b, x, free, ws, c, k) > tol:
+    # fix every negative weight at zero at once and project again (exact for the sum
+    # alone); a non-negative result is a feasible start near the optimum
+    start = False
+    while signed_ok and not start:
+        n_free = 0
+        for j in range(k):
+            free[j] = free[j] and xs[j] >= 0.0
+            n_free += free[j]
+        if n_free == 0 or _project(A, b, w, free, xs, lam, ws, c, k) > tol:
+            break
+        start = True
+        for j in range(k):
+            start = start and (xs[j] >= 0.0 or not free[j])
+    if start:
+        for j in range(k):
+            x[j] = xs[j] if free[j] else 0.0
+    elif _nnls(A, b, x, free, ws, c, k) > tol:
         return False
-    if signed_ok:
-        # start from the feasible point nearest the signed solution on the segment to it
-        t = 1.0
-        for j in range(k):
-            if xs[j] < 0.0:
-                t = min(t, x[j] / (x[j] - xs[j]))
-        for j in range(k):
-            x[j] += t * (xs[j] - x[j])
-            free[j] = x[j] > 0.0
     # x is feasible; walk towards w keeping x >= 0 and A x = b
     for _ in range(4 * k + 10):
         _project(A, b, w, free, xs, lam, ws, c, k)
