@@ -11,7 +11,10 @@ in the weights) that restores both, on the support given:
 ``offset`` is the part of the reproduction that the row does not hold: for Green
 coordinates the face term ``sum psi_j n_j`` of the (dense) face weights, zero otherwise.
 
-- Signed: d + 1 linear constraints, one (d+1) x (d+1) solve per row.
+- Signed: d + 1 linear constraints, one (d+1) x (d+1) solve per row. Where the support is
+  nearly affinely dependent that solution has huge weights of both signs; such a row
+  (absolute sum over ``_WILD`` times the row's) takes the non-negative solution instead,
+  which is bounded, when one exists.
 - Positive: a bounded least-squares problem over at most a few dozen variables, solved
   by an active-set method started from a feasible point (Lawson-Hanson non-negative
   least squares on the constraints). A non-negative solution exists exactly when ``p``
@@ -38,6 +41,9 @@ __all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k"
 # at rounding level (~1e-15); the margin covers ill-conditioned supports.
 CONSTRAINT_TOL = 1e-10
 _PIVOT_TOL = 1e-13  # relative pivot below which a direction of a Gram matrix is dropped
+# a signed correction whose weights' absolute sum exceeds this many times the row's (an
+# ill-conditioned support) is replaced by the non-negative one where that exists
+_WILD = 4.0
 
 
 @njit(**JIT)
@@ -346,8 +352,17 @@ def _kernel(cand, cval, dense, k, V, P, off, scale, positive, tol, blocks, out_i
                 free[j] = True
             _fill_columns(A, V, P, row, idx, scale, k, d)
             bad = not positive and _project(A, b, w, free, x, lam, ws, c, k) > tol
-            if positive or bad:
-                # a signed row on affinely dependent vertices takes the positive route
+            wild = False
+            if not positive and not bad:
+                l1x = 0.0
+                l1w = 0.0
+                for j in range(k):
+                    l1x += abs(x[j])
+                    l1w += abs(w[j])
+                wild = l1x > _WILD * max(l1w, 1.0)
+            if positive or bad or wild:
+                # a signed row on (nearly) affinely dependent vertices takes the positive
+                # route, whose weights are bounded
                 bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
             moved = bad and n_cand > k
             if moved:
@@ -379,7 +394,7 @@ def _kernel(cand, cval, dense, k, V, P, off, scale, positive, tol, blocks, out_i
                     w[j] = cval[row, j]
                     free[j] = True
                 _fill_columns(A, V, P, row, idx, scale, k, d)
-                _project(A, b, w, free, x, lam, ws, c, k)
+                bad = _project(A, b, w, free, x, lam, ws, c, k) > tol
             for j in range(k):
                 out_idx[row, j] = idx[j]
                 out_val[row, j] = x[j]
