@@ -69,6 +69,31 @@ def load_pair(name):
     return V, F, cage.vertices, cage.faces
 
 
+def tube(length=4.0, radius=0.5, rings=33, around=24):
+    """A closed tube along +y from y = 0 to ``length``, rings of vertices and two caps.
+
+    Returns
+    -------
+    V : (rings * around + 2, 3) float64
+    F : (T, 3) int64, outward
+    """
+    angle = 2 * np.pi * np.arange(around) / around
+    y = np.linspace(0.0, length, rings)
+    V = np.c_[np.tile(radius * np.cos(angle), rings), np.repeat(y, around),
+              np.tile(-radius * np.sin(angle), rings)]
+    V = np.r_[V, [[0.0, 0.0, 0.0], [0.0, length, 0.0]]]
+    faces = []
+    for r in range(rings - 1):
+        for k in range(around):
+            a, b = r * around + k, r * around + (k + 1) % around
+            faces += [[a, b, b + around], [a, b + around, a + around]]
+    bottom, top = len(V) - 2, len(V) - 1
+    for k in range(around):
+        faces += [[bottom, (k + 1) % around, k],
+                  [top, (rings - 1) * around + k, (rings - 1) * around + (k + 1) % around]]
+    return V, np.array(faces, dtype=np.int64)
+
+
 # ---------------------------------------------------------------------------------------
 # OpenGL: one headless context per test session (per xdist worker)
 

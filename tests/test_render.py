@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, load_pair, pair_paths
+from conftest import ROOT, load_pair, pair_paths, tube
 from imagecompare import assert_images_match, image_difference
 from precompute import deform as cpu
 from precompute.io import Weights, load_image, save_mesh, save_weights
@@ -317,7 +317,7 @@ def test_cli_rest_render_matches_the_renderer(gl_ctx, renderer, tmp_path, bar_fi
     # the command makes and releases a context of its own: gl_ctx is not current after it
     out = tmp_path / "bent.png"
     code, _, err = _run(capsys, "render", model, weights, "--cage", bent, "-o", out,
-                        "--size", f"{SIZE[0]}x{SIZE[1]}", "--path", "shader")
+                        "--size", f"{SIZE[0]}x{SIZE[1]}", "--path", "shader", "--frame", "rest")
     assert code == 0, err
     assert_images_match(load_image(out), expected, name="cli-bent")
 
@@ -344,6 +344,82 @@ def test_cli_maps_a_deformed_cage_in_the_raw_file_layout(tmp_path, bar, capsys):
         assert code == 0, err
         images.append(load_image(out))
     np.testing.assert_array_equal(images[0], images[1])
+
+
+def _tube_files(folder, V, F, stretch=(0.0, 0.0, 0.0)):
+    """The model, its layered-cage weights and the cage with its top layer moved."""
+    CV, CF, W = layered_cage(V)
+    w = Weights("mvc", V, CV, CF.astype(np.int32), vertex_weights=W)
+    model, weights, cage = folder / "tube.obj", folder / "tube.npz", folder / "moved.obj"
+    save_mesh(model, V, F)
+    save_weights(weights, w)
+    save_mesh(cage, bend_top(w, stretch), w.cage_faces)
+    return model, weights, cage
+
+
+def _drawn(image):
+    """(H, W) bool: the pixels that are not background."""
+    return image_difference(image, np.full(image.shape, 255, np.uint8)) > 0
+
+
+def _border(mask):
+    return np.r_[mask[0], mask[-1], mask[:, 0], mask[:, -1]]
+
+
+@pytest.mark.gl
+def test_cli_frames_the_stretched_model_and_its_cage(tmp_path, capsys):
+    """The default camera frames what is drawn: stretched far beyond its rest pose, neither
+    the model nor its cage touches the image border, and together they fill the frame."""
+    V, F = tube()
+    model, weights, cage = _tube_files(tmp_path, V, F, stretch=(3.0, 4.0, 1.0))
+    images = {}
+    for mode in ("deformed", "rest"):
+        out = tmp_path / f"{mode}.png"
+        code, _, err = _run(capsys, "render", model, weights, "--cage", cage, "--show-cage",
+                            "-o", out, "--size", "160x120", "--frame", mode)
+        assert code == 0, err
+        images[mode] = _drawn(load_image(out))
+    drawn = images["deformed"]
+    assert _border(drawn).sum() == 0
+    rows, cols = np.nonzero(drawn)
+    assert max(np.ptp(rows) / 120, np.ptp(cols) / 160) > 0.85
+    # framed on the rest pose, the same picture is cut by the border
+    assert _border(images["rest"]).mean() > 0.05
+
+
+@pytest.mark.gl
+def test_cli_shows_a_z_up_model_upright_filling_the_frame(tmp_path, capsys):
+    V, F = tube()
+    V = np.c_[V[:, 0], -V[:, 2], V[:, 1]]  # standing on z = 0
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    extents = {}
+    for up in ("auto", "y"):
+        out = tmp_path / f"{up}.png"
+        code, out_text, err = _run(capsys, "render", model, weights, "-o", out, "--size",
+                                   "128x128", "--up", up, "-v")
+        assert code == 0, err
+        rows, cols = np.nonzero(_drawn(load_image(out)))
+        extents[up] = (np.ptp(rows) / 128, np.ptp(cols) / 128)
+    height, width = extents["auto"]
+    assert height > 0.85 and height > 2.5 * width  # upright, top to bottom
+    assert max(extents["y"]) < height  # seen with y up: lying towards the camera
+
+
+@pytest.mark.gl
+def test_cli_samples_must_be_a_count_the_driver_takes(tmp_path, capsys):
+    V, F = tube(rings=3, around=6)
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    out = tmp_path / "x.png"
+    for samples in (3, 5, 6, 1000, -1):
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--samples",
+                            samples, "--size", "16x16")
+        assert code == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"error: --samples {samples}: give 0") and "GL_MAX_SAMPLES" in err
+        assert not out.exists()
+    for samples in (0, 1, 2):
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--samples",
+                            samples, "--size", "16x16")
+        assert code == 0, err
 
 
 def test_cli_errors_are_one_line(tmp_path, bar_files, capsys):

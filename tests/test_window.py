@@ -13,13 +13,14 @@ import glfw
 import numpy as np
 import pytest
 
-from conftest import (ROOT, click, drag, open_window, pair_paths, press, run_view_once,
-                      type_keys)
+from conftest import (ROOT, click, drag, egl_set_aside, open_window, pair_paths, press,
+                      run_view_once, type_keys)
 from imagecompare import assert_images_match
 from precompute import io
 from precompute.bind import bind
 from precompute.deform import deform as cpu_deform
 from precompute.errors import InputError
+from viewer.camera import FRAME_MARGIN
 
 
 SIZE = (320, 240)
@@ -119,7 +120,8 @@ def test_window_image_matches_headless_render(window, bar_files, tmp_path):
     out = tmp_path / "headless.png"
     subprocess.run([sys.executable, "-m", "viewer", "render", str(bar_files["model"]),
                     str(bar_files["weights"][0]), "--cage", str(cage_path), "--show-cage",
-                    "--size", f"{SIZE[0]}x{SIZE[1]}", "--quiet", "-o", str(out)],
+                    "--size", f"{SIZE[0]}x{SIZE[1]}", "--quiet", "-o", str(out),
+                    "--frame", "rest"],  # the window's camera, framed when it opened
                    check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                    timeout=120)
     expected = io.load_image(out)
@@ -332,13 +334,16 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     drag(window, far, far + [10.0, 10.0], button=glfw.MOUSE_BUTTON_MIDDLE)
     assert np.linalg.norm(app.camera.target - cam.target) > 1e-3
     press(window, glfw.KEY_F)
-    target = app.camera.target
-    np.testing.assert_allclose(target, (app.scene.rest.min(0) + app.scene.rest.max(0)) / 2,
-                               atol=1e-9)
+    # F frames what is drawn, centred: here the cage around the model
+    pixels = projected(window, np.vstack([app.deformer.positions(), app.editor.cage]))
+    ndc = 2.0 * pixels / app.size - 1.0
+    assert np.abs(ndc).max() == pytest.approx(1.0 / FRAME_MARGIN, abs=1e-5)
+    np.testing.assert_allclose(ndc.max(axis=0), -ndc.min(axis=0), atol=0.01)
     press(window, glfw.KEY_LEFT)
     press(window, glfw.KEY_UP, glfw.MOD_SHIFT)
     press(window, glfw.KEY_MINUS)
     assert np.isfinite(app.camera.eye).all()
+    press(window, glfw.KEY_F)  # the moves took vertices off the tight frame: back on
 
     glfw.set_window_size(window.handle, 400, 300)
     deadline = time.monotonic() + 5
@@ -422,6 +427,15 @@ def test_save_writes_what_precompute_deform_writes(window, bar_files, tmp_path):
     press(window, glfw.KEY_P)
     shot = tmp_path / "model_screenshot_000.png"
     assert shot.exists() and io.load_image(shot).shape == (SIZE[1], SIZE[0], 4)
+
+
+def test_files_go_to_the_current_folder_by_default(window, tmp_path, monkeypatch):
+    app = window.app
+    monkeypatch.chdir(tmp_path)
+    app.options.out_dir = None
+    press(window, glfw.KEY_P)
+    assert (tmp_path / "model_screenshot_000.png").exists()
+    assert not (app.scene.model_path.parent / "model_screenshot_000.png").exists()
 
 
 def test_user_errors_become_messages_and_the_window_goes_on(window, tmp_path):
@@ -524,6 +538,15 @@ def test_view_command_line_errors_are_one_line(bar_files, tmp_path):
     helped = subprocess.run([sys.executable, "-m", "viewer", "view", "--help"],
                             capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
     assert helped.returncode == 0 and "--pose-file" in helped.stdout
+
+
+def test_samples_the_driver_refuses_are_a_clear_error(display, bar_files):
+    from viewer.app import Options, load_scene
+    from viewer.window import ViewerWindow
+
+    scene = load_scene(bar_files["model"], bar_files["weights"][:1])
+    with egl_set_aside(), pytest.raises(InputError, match=r"--samples 3: give 0 \(none\)"):
+        ViewerWindow(scene, size=SIZE, visible=False, options=Options(samples=3))
 
 
 def test_view_command_opens_and_quits(bar_files, tmp_path):

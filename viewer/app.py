@@ -24,7 +24,7 @@ from precompute.deform import deform as cpu_deform
 from precompute.errors import InputError
 
 from . import anim, colormap, context, shaders
-from .camera import frame, gl_bytes
+from .camera import frame, framed_points, gl_bytes, resolve_up, view_for
 from .deformer import MEMORY_LIMIT, Deformer
 from .editor import EditError, Editor
 from .navigate import KEY_ORBIT_RADIANS, KEY_PAN_PIXELS, Navigator
@@ -89,7 +89,7 @@ class Options:
 
     Attributes
     ----------
-    out_dir : Path or None; where files are written (default: the model's folder)
+    out_dir : Path or None; where files are written (default: the current folder)
     pose_file : Path or None; the cage L loads (default: the cage Ctrl+S writes)
     poses : Path or None; the keyframe file loaded at start and written by Ctrl+K
         (default: ``<out_dir>/<model>_poses.npz``)
@@ -98,6 +98,8 @@ class Options:
     samples : int, multisampling of the view (as ``render --samples``)
     path : "auto", "shader" or "cpu", the deformer's path
     memory_limit : int, bytes of GPU memory per deformer
+    up : "auto", "x", "y" or "z", the up axis of the automatic camera (``--up``)
+    frame : "rest", "deformed" or "both", what the automatic camera frames (``--frame``)
     """
 
     out_dir: Path | None = None
@@ -108,6 +110,8 @@ class Options:
     samples: int = SAMPLES
     path: str = "auto"
     memory_limit: int = MEMORY_LIMIT
+    up: str = "auto"
+    frame: str = "deformed"
 
 
 class RestCage:
@@ -230,7 +234,7 @@ class SceneTarget:
     def __init__(self, ctx, size, samples=SAMPLES):
         self.ctx = ctx
         self.size = (int(size[0]), int(size[1]))
-        self.samples = min(int(samples), ctx.max_samples) if samples else 0
+        self.samples = context.check_samples(ctx, samples)
         self._color = ctx.renderbuffer(self.size, 4, samples=self.samples)
         self._depth = ctx.depth_renderbuffer(self.size, samples=self.samples)
         self.fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=self._depth)
@@ -323,9 +327,13 @@ class ViewerApp(context.GPUObjects):
     # GPU objects
 
     def _make_navigator(self, camera):
-        """The camera and its moves; by default framed on the model and the rest cage."""
-        shown = np.vstack([self.scene.points, self.scene.rest])
-        return Navigator(camera or frame(shown, self.aspect), shown)
+        """The camera and its moves; by default framed on what is drawn (``--frame``), the
+        model and the cage, seen with ``--up`` up."""
+        scene, cage = self.scene, self.editor.cage
+        shown = framed_points(self.options.frame, scene.points, cpu_deform(self.weights, cage),
+                              scene.rest, cage)
+        up = resolve_up(self.options.up, scene.points)
+        return Navigator(camera or frame(shown, self.aspect, **view_for(up)), shown)
 
     def _make_targets(self, size):
         """(Re)make the framebuffers that follow the window's size."""
@@ -863,9 +871,10 @@ class ViewerApp(context.GPUObjects):
         return True
 
     def frame_all(self):
-        """Fit the deformed model and the cage into the view."""
+        """Fit the deformed model and, when shown, the cage into the view."""
         cage = self._sync()
-        points = np.vstack([self.deformer.positions(), cage])
+        points = framed_points("deformed", None, self.deformer.positions(),
+                               cage=cage if self.editor.view.show_cage else None)
         self.navigator.frame_all(points, self.aspect)
 
     # ---------------------------------------------------------------------------------
@@ -873,8 +882,7 @@ class ViewerApp(context.GPUObjects):
 
     @property
     def out_dir(self):
-        return Path(self.options.out_dir) if self.options.out_dir else (
-            self.scene.model_path.parent)
+        return Path(self.options.out_dir) if self.options.out_dir else Path.cwd()
 
     @property
     def stem(self):

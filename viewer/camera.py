@@ -11,16 +11,34 @@ import numpy as np
 from precompute.errors import InputError
 
 VIEW_DIRECTION = (0.55, 0.35, 1.0)
-"""Where the automatic camera looks from, relative to the model's centre: front, a little
-right and above (y up), so a model shows its front and one side with soft foreshortening."""
+"""Where the automatic camera looks from, relative to the model's centre, as (right, up,
+front) parts: front, a little right and above, so a model shows its front and one side with
+soft foreshortening."""
 FOV_DEGREES = 35.0
 FRAME_MARGIN = 1.08
+"""How much room the framed points leave: their extent times this fills the view."""
+
+VIEW_BASES = {"x": ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+              "y": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+              "z": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0))}
+"""Per up axis the world's (right, up, front) directions, right-handed (right = up x front):
+y up looks at the front (+z) side, as most mesh files are made; z up, the convention of CAD
+and 3D printing, looks at the -y side."""
+UP_CHOICES = ("auto", "x", "y", "z")
+GROUND_TOLERANCE = 0.05
+"""A model stands on the plane ``axis = 0`` when its lowest point along the axis is within
+this fraction of its extent along it from 0."""
+FRAME_CHOICES = ("rest", "deformed", "both")
 
 CAMERA_HELP = (
     "camera as 'EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ[,FOV]]' (eye, target, up, vertical field of "
     "view in degrees) or as JSON, e.g. '{\"eye\": [0, 0, 5], \"target\": [0, 0, 0], "
-    "\"up\": [0, 1, 0], \"fov\": 35}'; default: framed on the model's bounding sphere, "
-    "seen from the front-right-above (y up)")
+    "\"up\": [0, 1, 0], \"fov\": 35}'; default: framed on what is drawn (see --frame), "
+    "seen from the front-right-above (see --up)")
+UP_HELP = ("the model's up axis for the automatic camera: x, y, z, or auto (default): z when "
+           "the model stands on the plane z = 0 and not on y = 0, else y")
+FRAME_HELP = ("what the automatic camera frames: the rest pose, the deformed pose or both "
+              "(default: deformed, i.e. what is drawn; the cage too when it is shown)")
 
 
 @dataclass
@@ -109,27 +127,115 @@ def bounding_sphere(points):
     return center, radius if radius > 0 else 1.0
 
 
+def ground_axis(points, axis):
+    """Whether ``points`` stand on the plane where coordinate ``axis`` (0, 1, 2) is 0."""
+    values = np.asarray(points, dtype=np.float64).reshape(-1, 3)[:, axis]
+    extent = float(values.max() - values.min())
+    return extent > 0 and abs(float(values.min())) <= GROUND_TOLERANCE * extent
+
+
+def resolve_up(up, points):
+    """The up axis ``--up`` names: "x", "y" or "z"; "auto" decides from the model.
+
+    auto is "z" when the model stands on the plane z = 0 and not on y = 0 (the lowest
+    point within ``GROUND_TOLERANCE`` of the extent from the plane), as models made z-up do;
+    otherwise "y", the convention of most mesh files.
+
+    Parameters
+    ----------
+    up : "auto", "x", "y" or "z"
+    points : (N, 3) float, the model at rest
+    """
+    if up not in UP_CHOICES:
+        raise InputError(f"--up {up!r}: choose one of {', '.join(UP_CHOICES)}")
+    if up != "auto":
+        return up
+    return "z" if ground_axis(points, 2) and not ground_axis(points, 1) else "y"
+
+
+def view_for(axis):
+    """``{"direction": (3,), "up": (3,)}`` of the automatic camera for up axis "x"|"y"|"z",
+    the keyword arguments of ``frame``."""
+    right, up, front = (np.array(v) for v in VIEW_BASES[axis])
+    direction = VIEW_DIRECTION[0] * right + VIEW_DIRECTION[1] * up + VIEW_DIRECTION[2] * front
+    return {"direction": direction, "up": up}
+
+
+def framed_points(mode, rest, deformed, rest_cage=None, cage=None):
+    """The points the automatic camera frames.
+
+    Parameters
+    ----------
+    mode : "rest", "deformed" or "both"
+    rest, deformed : (N, 3) float, the model at rest and deformed
+    rest_cage, cage : (M, 3) float or None; the cage at rest and deformed, given when drawn
+
+    Returns
+    -------
+    (K, 3) float64
+    """
+    if mode not in FRAME_CHOICES:
+        raise InputError(f"--frame {mode!r}: choose one of {', '.join(FRAME_CHOICES)}")
+    poses = {"rest": [rest, rest_cage], "deformed": [deformed, cage]}
+    parts = poses["rest"] + poses["deformed"] if mode == "both" else poses[mode]
+    return np.vstack([np.asarray(p, dtype=np.float64).reshape(-1, 3)
+                      for p in parts if p is not None])
+
+
 def frame(points, aspect=1.0, *, direction=VIEW_DIRECTION, up=(0.0, 1.0, 0.0),
           fov=FOV_DEGREES, margin=FRAME_MARGIN):
     """A camera that shows all of ``points`` in a viewport of width/height ``aspect``.
+
+    The camera looks from ``direction`` at the points, centred on their projection, and
+    stands as close as it can with every point inside the view shrunk by ``margin`` (the
+    points' own extent decides, not a bounding sphere, so a long model fills the frame).
 
     Parameters
     ----------
     points : (N, 3) float64
     aspect : float
     direction : (3,) the side the camera looks from (need not be unit length)
+    up : (3,)
     """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     center, radius = bounding_sphere(points)
     direction = np.asarray(direction, dtype=np.float64)
-    direction /= np.linalg.norm(direction)
-    half = np.radians(fov) / 2.0
-    # the narrower of the two fields of view decides how far back the sphere fits
-    half_narrow = min(half, np.arctan(np.tan(half) * aspect))
-    distance = margin * radius / np.sin(half_narrow)
-    return Camera(eye=center + distance * direction, target=center, up=up, fov=fov,
-                  # room for a deformation to carry the model well beyond its rest sphere
-                  near=max(distance - 3.0 * radius, distance * 1e-2),
-                  far=distance + 3.0 * radius)
+    direction = direction / np.linalg.norm(direction)
+    # the camera's axes, as Camera.view_matrix makes them
+    right = np.cross(-direction, np.asarray(up, dtype=np.float64))
+    if np.linalg.norm(right) <= 1e-12:
+        raise InputError("camera: the up vector is parallel to the viewing direction")
+    right /= np.linalg.norm(right)
+    screen_up = np.cross(right, -direction)
+    tan_y = np.tan(np.radians(fov) / 2.0) / margin
+    tan_x = tan_y * aspect
+    target = center
+    for _ in range(3):
+        distance, depth = _fit_distance(points - target, right, screen_up, direction,
+                                        tan_x, tan_y)
+        # centre the projected extent: move the target by the middle of the points' angles
+        rel = points - target
+        dx = (rel @ right) / depth
+        dy = (rel @ screen_up) / depth
+        shift_x, shift_y = (dx.max() + dx.min()) / 2.0, (dy.max() + dy.min()) / 2.0
+        target = target + distance * (shift_x * right + shift_y * screen_up)
+    distance, depth = _fit_distance(points - target, right, screen_up, direction, tan_x, tan_y)
+    eye = target + distance * direction
+    return Camera(eye=eye, target=target, up=up, fov=fov,
+                  # room for a deformation to carry the model well beyond the framed points
+                  near=max(min(distance - 3.0 * radius, 0.5 * depth.min()), distance * 1e-3),
+                  far=max(distance + 3.0 * radius, 2.0 * depth.max()))
+
+
+def _fit_distance(rel, right, screen_up, direction, tan_x, tan_y):
+    """The least eye distance along ``direction`` that keeps points ``rel`` (relative to
+    the target) within the half-angle tangents, and every point's depth from that eye."""
+    along = rel @ direction
+    need = along + np.maximum(np.abs(rel @ right) / tan_x, np.abs(rel @ screen_up) / tan_y)
+    extent = float(np.ptp(rel, axis=0).max()) or 1.0
+    # never closer than a small fraction of the extent in front of the nearest point
+    distance = float(max(need.max(), along.max() + 1e-3 * extent))
+    return distance, distance - along
 
 
 def parse_camera(text):

@@ -23,7 +23,7 @@ from precompute import __version__
 from precompute.cli import run_command
 from precompute.errors import InputError
 
-from .camera import CAMERA_HELP
+from .camera import CAMERA_HELP, FRAME_CHOICES, FRAME_HELP, UP_CHOICES, UP_HELP
 
 DEFAULT_SIZE = (800, 800)
 EPILOG = """examples:
@@ -69,11 +69,13 @@ def build_parser():
                    help="colour the surface by the weight of cage vertex I (viridis for "
                    "w >= 0, a red ramp for negative weights)")
     p.add_argument("--camera", default=None, metavar="SPEC", help=CAMERA_HELP)
+    add_camera_options(p)
     p.add_argument("--show-cage", action="store_true",
                    help="draw the (deformed) cage's edges and vertices over the model")
     p.add_argument("--samples", type=int, default=4, metavar="S",
-                   help="multisample anti-aliasing samples of a 3D render (0 for none; "
-                   "default 4); a 2D warp samples once per pixel centre, as the CPU warp")
+                   help="multisample anti-aliasing samples of a 3D render: 0 for none or a "
+                   "power of two up to the GPU's GL_MAX_SAMPLES (default 4); a 2D warp "
+                   "samples once per pixel centre, as the CPU warp")
     p.add_argument("--path", choices=["auto", "shader", "cpu"], default="auto",
                    help="where positions are computed: the vertex shader, the CPU, or "
                    "auto (default: the shader on a GPU; on a software rasteriser the faster "
@@ -120,22 +122,29 @@ def add_view_parser(sub):
                    help="keyframes (.npz or .json): loaded at start if the file exists, "
                    "written by Ctrl+K (default: OUT_DIR/MODEL_poses.npz)")
     p.add_argument("--out-dir", default=None, metavar="DIR",
-                   help="where saves, screenshots and exports go (default: the model's folder)")
+                   help="where saves, screenshots and exports go (default: the current folder)")
     p.add_argument("--format", choices=["obj", "ply"], default="obj",
                    help="file format of the deformed model Ctrl+S writes (default obj; 3D "
                    "only: in 2D it writes a PNG and the polygon .txt)")
     p.add_argument("--size", default=None, metavar="WxH",
                    help="window size (default 1024x768)")
     p.add_argument("--camera", default=None, metavar="SPEC", help=CAMERA_HELP)
+    add_camera_options(p)
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second of exported playback (default 24)")
     p.add_argument("--samples", type=int, default=4, metavar="S",
-                   help="multisample anti-aliasing samples (0 for none; default 4)")
+                   help="multisample anti-aliasing samples: 0 for none or a power of two up to "
+                   "the GPU's GL_MAX_SAMPLES (default 4)")
     p.add_argument("--path", choices=["auto", "shader", "cpu"], default="auto",
                    help="where positions are computed (as for render)")
     p.add_argument("--gpu-memory", type=float, default=None, metavar="GIB",
                    help="GPU memory each weights file may take, in GiB (default 4)")
     p.set_defaults(run=cmd_view)
+
+
+def add_camera_options(p):
+    p.add_argument("--up", choices=UP_CHOICES, default="auto", help=UP_HELP)
+    p.add_argument("--frame", choices=FRAME_CHOICES, default="deformed", help=FRAME_HELP)
 
 
 def main(argv=None):
@@ -191,7 +200,7 @@ def cmd_render(args):
     from precompute import io
 
     from . import colormap, context
-    from .camera import frame, parse_camera
+    from .camera import frame, framed_points, parse_camera, resolve_up, view_for
     from .deformer import MEMORY_LIMIT, Deformer
     from .render import CageOverlay, Offscreen, Renderer, ValueField
 
@@ -202,8 +211,6 @@ def cmd_render(args):
         raise InputError(f"-o {out}: folder {out.parent} does not exist")
     size = parse_size(args.size)
     vertex = parse_color(args.color)
-    if args.samples < 0:
-        raise InputError(f"--samples {args.samples}: give 0 (none) or more")
     if args.gpu_memory is not None and not args.gpu_memory > 0:
         raise InputError(f"--gpu-memory {args.gpu_memory}: give a positive number of GiB")
     memory = MEMORY_LIMIT if args.gpu_memory is None else int(args.gpu_memory * 2**30)
@@ -225,22 +232,23 @@ def cmd_render(args):
         cage = io.load_deformed_cage(args.cage, w.cage_vertices, raw_to_welded)
     values = colormap.weight_values(w, vertex) if vertex is not None else None
     aspect = size[0] / size[1]
-    if args.camera is not None:
-        camera = parse_camera(args.camera)
-    else:
-        # framed on the rest pose, so renders of one model with different cages line up
-        shown = np.vstack([points, w.cage_vertices]) if args.show_cage else points
-        camera = frame(shown, aspect)
+    camera = parse_camera(args.camera) if args.camera is not None else None
+    up = resolve_up(args.up, points)
 
     ctx = context.create_context()
     objects = []
     try:
+        context.check_samples(ctx, args.samples)  # before the weights go to the GPU
         start = time.perf_counter()
         deformer = Deformer(ctx, w, faces, path=args.path, memory_limit=memory)
         objects.append(deformer)
         setup_s = time.perf_counter() - start
         deformer.set_cage(cage)
         deformer.update()
+        if camera is None:
+            shown = framed_points(args.frame, points, deformer.positions(),
+                                  *((w.cage_vertices, cage) if args.show_cage else ()))
+            camera = frame(shown, aspect, **view_for(up))
         renderer = Renderer(ctx)
         objects.append(renderer)
         target = Offscreen(ctx, size, samples=args.samples)
@@ -282,7 +290,8 @@ def render_image(args, w, out, memory):
     from .image2d import ImageWarp, check_image_matches
 
     for flag, given in (("--color", args.color is not None),
-                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage)):
+                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage),
+                        ("--up", args.up != "auto"), ("--frame", args.frame != "deformed")):
         if given:
             raise InputError(f"{flag}: applies to 3D models; {args.weights} holds 2D (image) "
                              "weights")
@@ -335,8 +344,6 @@ def cmd_view(args):
     from .window import ViewerWindow
 
     size = parse_size(args.size) if args.size else None
-    if args.samples < 0:
-        raise InputError(f"--samples {args.samples}: give 0 (none) or more")
     if not args.fps > 0:
         raise InputError(f"--fps {args.fps}: give a positive number of frames per second")
     if args.gpu_memory is not None and not args.gpu_memory > 0:
@@ -345,9 +352,11 @@ def cmd_view(args):
     if out_dir is not None and not out_dir.is_dir():
         raise InputError(f"--out-dir {out_dir}: no such folder; create it first")
     scene = load_scene(args.model, args.weights)
-    if args.camera is not None and scene.rest.shape[1] == 2:
-        raise InputError("--camera: applies to 3D models; a 2D view is panned and zoomed "
-                         "in the window (F fits the image)")
+    for flag, given in (("--camera", args.camera is not None), ("--up", args.up != "auto"),
+                        ("--frame", args.frame != "deformed")):
+        if given and scene.rest.shape[1] == 2:
+            raise InputError(f"{flag}: applies to 3D models; a 2D view is panned and zoomed "
+                             "in the window (F fits the image)")
     pose = None
     if args.cage is not None:
         pose = io.load_deformed_cage(args.cage, scene.rest, scene.raw_to_welded)
@@ -355,7 +364,7 @@ def cmd_view(args):
     options = Options(out_dir=out_dir, pose_file=args.pose_file, poses=args.poses,
                       mesh_format=args.format, fps=args.fps, samples=args.samples,
                       path=args.path, memory_limit=MEMORY_LIMIT if args.gpu_memory is None
-                      else int(args.gpu_memory * 2**30))
+                      else int(args.gpu_memory * 2**30), up=args.up, frame=args.frame)
     window = ViewerWindow(scene, **({"size": size} if size else {}), options=options,
                           pose=pose, camera=camera)
     try:

@@ -79,6 +79,25 @@ def limits(ctx):
     return {"max_texture_size": int(ctx.info["GL_MAX_TEXTURE_SIZE"])}
 
 
+def check_samples(ctx, samples):
+    """``samples`` if this context can multisample with it, else an InputError.
+
+    Valid are 0 (none) and the powers of two up to the context's GL_MAX_SAMPLES (drivers
+    refuse other counts, e.g. 3).
+
+    Returns
+    -------
+    int
+    """
+    samples = int(samples)
+    limit = int(ctx.max_samples)
+    if samples != 0 and not (0 < samples <= limit and samples & (samples - 1) == 0):
+        counts = ", ".join(str(2**k) for k in range(limit.bit_length()) if 2**k <= limit)
+        raise InputError(f"--samples {samples}: give 0 (none) or one of {counts} (this "
+                         f"OpenGL's GL_MAX_SAMPLES is {limit})")
+    return samples
+
+
 def is_live(obj):
     """False once a moderngl object has been released."""
     return obj is not None and not isinstance(obj.mglo, moderngl.InvalidObject)

@@ -189,8 +189,8 @@ class Renderer(context.GPUObjects):
 class Offscreen(context.GPUObjects):
     """A headless render target of ``size = (width, height)`` pixels that reads back images.
 
-    Draws multisampled (``samples``, capped by the driver; 0 for none) and resolves into a
-    plain RGBA8 framebuffer before reading.
+    Draws multisampled (``samples``: 0 for none, else a count ``context.check_samples``
+    accepts) and resolves into a plain RGBA8 framebuffer before reading.
     """
 
     def __init__(self, ctx, size, samples=SAMPLES):
@@ -200,7 +200,7 @@ class Offscreen(context.GPUObjects):
             raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
         self.ctx = ctx
         self.size = (width, height)
-        self.samples = min(int(samples), ctx.max_samples) if samples else 0
+        self.samples = context.check_samples(ctx, samples)
         self._objects = []
         keep = self._objects.append
         color = ctx.renderbuffer(self.size, 4, samples=self.samples)
