@@ -4,7 +4,7 @@
 // in:        v_eye_position, v_eye_normal, v_value (COLOR_BY_VALUE)
 // out:       frag_color, opaque
 // uniforms:  u_color (the surface colour when not colouring by value)
-//            u_value_range, u_colormap (COLOR_BY_VALUE; see colormap.glsl)
+//            u_value_scale, u_colormap (COLOR_BY_VALUE; see colormap.glsl)
 #define COLOR_BY_VALUE 0
 #include "include/lighting.glsl"
 

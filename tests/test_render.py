@@ -176,22 +176,31 @@ def test_image_is_read_back_top_row_first(gl_ctx, renderer):
 
 
 @pytest.mark.gl
-def test_negative_values_are_coloured_apart(gl_ctx, renderer, bar):
+def test_values_are_coloured_by_the_diverging_map(gl_ctx, renderer):
+    """The lower half of a tube at -a, the upper at +a, on the scale 1 (the top cap's
+    centre): a = 1 paints blue against orange, a = 2e-4 two halves that look alike."""
     draw, target = renderer
-    V, F, w, middle = bar
-    values = np.where(V[:, 1] < middle, -1.0, np.interp(V[:, 1], [middle, V[:, 1].max()],
-                                                       [0.2, 1.0]))
+    V, F = tube()
     camera = frame(V, target.aspect)
-    with Deformer(gl_ctx, w, F) as d, ValueField(gl_ctx, values) as field:
-        image = target.render(draw, d, camera, field=field).astype(float)
-    red = (image[..., 0] > 1.5 * image[..., 1]) & (image[..., 0] > 1.5 * image[..., 2])
-    surface = image_difference(image.astype(np.uint8),
-                               np.full(image.shape, 255, np.uint8)) > 0
-    low_rows = project(camera, V[V[:, 1] < middle - 0.3], SIZE)[0][:, 1].min()
-    high_rows = project(camera, V[V[:, 1] > middle + 0.3], SIZE)[0][:, 1].max()
-    below, above = slice(int(low_rows) + 10, None), slice(0, int(high_rows) - 10)
-    assert red[below][surface[below]].mean() > 0.5
-    assert red[above][surface[above]].mean() < 0.02
+    rows = {}
+    for name, (lo, hi) in {"low": (0.5, 1.5), "high": (2.5, 3.5)}.items():
+        band = project(camera, V[(V[:, 1] > lo) & (V[:, 1] < hi)], SIZE)[0][:, 1]
+        rows[name] = slice(int(band.min()) + 2, int(band.max()) - 2)
+    means = {}
+    with StaticSurface(gl_ctx, V, F) as mesh:
+        for amount in (1.0, 2e-4):
+            values = np.where(V[:, 1] < 2.0, -amount, amount)
+            values[-1] = 1.0
+            with ValueField(gl_ctx, values) as field:
+                image = target.render(draw, mesh, camera, field=field)
+            drawn = image_difference(image, np.full(image.shape, 255, np.uint8)) > 0
+            means[amount] = {name: image[r][drawn[r]][:, :3].astype(float).mean(axis=0)
+                             for name, r in rows.items()}
+    low, high = means[1.0]["low"], means[1.0]["high"]
+    assert low[2] > low[0] + 40 and high[0] > high[2] + 40  # blue below, orange above
+    low, high = means[2e-4]["low"], means[2e-4]["high"]
+    assert np.abs(low - high).max() < 2.0
+    assert np.ptp(low) < 2.0  # grey: as neutral as the shading leaves it
 
 
 @pytest.mark.gl
@@ -219,28 +228,6 @@ def test_every_gpu_object_releases_twice(gl_ctx, bar):
     for obj in reversed(objects):
         obj.release()
         obj.release()
-
-
-def test_colormap_tables():
-    lut = colormap.lookup_table()
-    assert lut.shape == (2, colormap.LUT_SIZE, 4) and lut.dtype == np.uint8
-    np.testing.assert_allclose(colormap.viridis([0.0, 1.0]), colormap.VIRIDIS[[0, -1]])
-    colours = colormap.map_values(np.array([-0.5, -0.01, 0.0, 0.5, 1.0]))
-    r, g, b = colours[:2].T
-    assert (r > g).all() and (r > b).all()  # negative: red hues
-    np.testing.assert_allclose(colours[2], colormap.VIRIDIS[0])
-    assert colormap.value_range(np.array([0.2, 0.8])) == (-1.0, pytest.approx(0.8))
-
-
-def test_weight_values_dense_and_sparse():
-    dense = np.array([[0.5, 0.5, 0.0], [0.1, 0.2, 0.7]], np.float32)
-    base = dict(method="mvc", points=np.zeros((2, 3)), cage_vertices=np.zeros((3, 3)),
-                cage_faces=np.zeros((1, 3), np.int32))
-    w = Weights(**base, vertex_weights=dense)
-    s = Weights(**base, vertex_index=np.array([[0, 1], [1, 2]], np.int32),
-                vertex_value=np.array([[0.5, 0.5], [0.2, 0.7]], np.float32))
-    np.testing.assert_allclose(colormap.weight_values(w, 2), [0.0, 0.7])
-    np.testing.assert_allclose(colormap.weight_values(s, 1), [0.5, 0.2])
 
 
 # ---------------------------------------------------------------------------------------
@@ -403,6 +390,22 @@ def test_cli_shows_a_z_up_model_upright_filling_the_frame(tmp_path, capsys):
     height, width = extents["auto"]
     assert height > 0.85 and height > 2.5 * width  # upright, top to bottom
     assert max(extents["y"]) < height  # seen with y up: lying towards the camera
+
+
+@pytest.mark.gl
+def test_cli_colour_render_has_a_legend_unless_told_not(tmp_path, capsys):
+    V, F = tube(rings=9)
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    images = []
+    for extra in ((), ("--no-colorbar",)):
+        out = tmp_path / f"w{len(images)}.png"
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--size", "320x240",
+                            "--color", "weights:11", *extra)
+        assert code == 0, err
+        images.append(load_image(out))
+    changed = image_difference(*images) > 0
+    rows, cols = np.nonzero(changed)
+    assert changed.sum() > 1000 and rows.min() > 120 and cols.max() > 300  # bottom right
 
 
 @pytest.mark.gl

@@ -201,10 +201,15 @@ def test_background_and_size(gl_ctx):
     covered = plain[..., 3] > 0
     np.testing.assert_array_equal(filled[covered], plain[covered])
     assert (filled[~covered] == [9, 8, 7, 6]).all() and (~covered).sum() > 1000
-    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128))
+    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128), background=(9, 8, 7, 6))
     assert wide.shape == (128, 384, 4)
-    # the frame is stretched onto the output: the same fraction of it is covered
-    assert abs((wide[..., 3] > 0).mean() - covered.mean()) < 0.01
+    # another aspect ratio letterboxes: the square frame scaled to 128 x 128, centred, and
+    # the bands beside it the background (the demo's warp stays inside its frame)
+    small = gpu_warp(gl_ctx, w, bent, image, size=(128, 128), background=(9, 8, 7, 6))
+    assert_images_match(wide[:, 128:256], small, name="letterboxed")
+    assert (wide[:, :128] == [9, 8, 7, 6]).all() and (wide[:, 256:] == [9, 8, 7, 6]).all()
+    tall = gpu_warp(gl_ctx, w, bent, image, size=(128, 384), background=(9, 8, 7, 6))
+    assert_images_match(tall[128:256], small, name="letterboxed-tall")
 
 
 @pytest.mark.gl

@@ -17,6 +17,8 @@ VARIANTS = {
     "lines.vert": [{}],
     "lines.frag": [{}],
 }
+PARTNERS = {"colorbar.frag": "overlay.vert"}
+"""Fragment shaders drawn with a vertex shader of another name."""
 
 
 def write(folder, files):
@@ -37,14 +39,14 @@ def test_every_shader_compiles(gl_ctx, name):
     """Each entry file in every variant it is used with (defaults for unlisted files).
 
     A fragment shader compiles inside a program only: it is linked with the vertex shader
-    of the same name.
+    of the same name (or its ``PARTNERS`` entry).
     """
     for defines in VARIANTS.get(name, [{}]):
         source = load_source(name, defines)
         if name.endswith(".vert"):
             program = gl_ctx.program(vertex_shader=source.text)
         else:
-            partner = name[:-len(".frag")] + ".vert"
+            partner = PARTNERS.get(name, name[:-len(".frag")] + ".vert")
             assert partner in entry_names(), f"{name} has no {partner} to link with"
             vertex = load_source(partner, defines if partner in VARIANTS else None)
             program = gl_ctx.program(vertex_shader=vertex.text, fragment_shader=source.text)

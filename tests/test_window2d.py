@@ -432,3 +432,21 @@ def test_view2d_maps_pixels_and_back():
     view.fit([0.0, 0.0], [200.0, 100.0], size, margin=20.0)
     np.testing.assert_allclose(view.zoom, 3.0)  # (640 - 40) / 200
     np.testing.assert_allclose(view.project([[100.0, 50.0]])[0], [320.0, 240.0])
+
+
+def test_overlays_never_overlap(window):
+    """At 320 x 288 the key help is taller and wider than the room beside the status panel:
+    it moves below it, and the messages stay clear of both."""
+    import itertools
+
+    from viewer.overlay import overlaps
+
+    app = window.app
+    press(window, glfw.KEY_H)
+    press(window, glfw.KEY_V)  # a message
+    window.screenshot()
+    status, help_, messages = app.overlay.placed
+    assert help_[1] >= status[1] + status[3]  # moved down: side by side they would overlap
+    assert help_[0] < status[0] + status[2]
+    for a, b in itertools.combinations(app.overlay.placed, 2):
+        assert not overlaps(a, b), (a, b)

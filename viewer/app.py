@@ -546,6 +546,7 @@ class ViewerApp(context.GPUObjects):
 
     def _draw_overlay(self):
         view = self.editor.view
+        self.overlay.begin()
         if view.overlay:
             self.overlay.panel("status", self.status_lines(), self.size)
         if view.help:
@@ -556,6 +557,11 @@ class ViewerApp(context.GPUObjects):
             self.overlay.panel("messages", [t for t, _ in messages], self.size,
                                corner="bottom-left",
                                colors=[ERROR_COLOR if e else MESSAGE_COLOR for _, e in messages])
+        field = self._influence_field() if view.influence else None
+        if field is not None:
+            self.overlay.legend(f"weight of cage vertex {self.editor.active} "
+                                f"({self.scene.labels[self.editor.method]})",
+                                field.value_scale, self.renderer.colormap_texture, self.size)
         if self._drag is not None and self._drag["kind"] == "box":
             self.overlay.rectangle(self._drag["start"], self.cursor, self.size,
                                    width=max(1.0, self.scale))

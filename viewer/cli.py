@@ -66,8 +66,11 @@ def build_parser():
                    help="2D: the colour (0..255) where the warped image does not reach "
                    "(default transparent)")
     p.add_argument("--color", default=None, metavar="weights:I",
-                   help="colour the surface by the weight of cage vertex I (viridis for "
-                   "w >= 0, a red ramp for negative weights)")
+                   help="colour the surface by the weight of cage vertex I: a diverging map "
+                   "on the symmetric scale +-max|w|, grey at 0, orange for w > 0, blue for "
+                   "w < 0, with a colour bar")
+    p.add_argument("--no-colorbar", action="store_true",
+                   help="leave the colour bar of --color out of the picture")
     p.add_argument("--camera", default=None, metavar="SPEC", help=CAMERA_HELP)
     add_camera_options(p)
     p.add_argument("--show-cage", action="store_true",
@@ -202,6 +205,7 @@ def cmd_render(args):
     from . import colormap, context
     from .camera import frame, framed_points, parse_camera, resolve_up, view_for
     from .deformer import MEMORY_LIMIT, Deformer
+    from .overlay import Overlay
     from .render import CageOverlay, Offscreen, Renderer, ValueField
 
     out = Path(args.output)
@@ -253,15 +257,23 @@ def cmd_render(args):
         objects.append(renderer)
         target = Offscreen(ctx, size, samples=args.samples)
         objects.append(target)
-        overlay = field = None
+        overlay = field = legend = None
         if args.show_cage:
             overlay = CageOverlay(ctx, cage, w.cage_faces)
             objects.append(overlay)
         if values is not None:
             field = ValueField(ctx, values)
             objects.append(field)
+            if not args.no_colorbar:
+                text = Overlay(ctx)
+                objects.append(text)
+
+                def legend(size):
+                    text.legend(f"weight of cage vertex {vertex} ({w.method})",
+                                field.value_scale, renderer.colormap_texture, size)
         start = time.perf_counter()
-        image = target.render(renderer, deformer, camera, field=field, cage=overlay)
+        image = target.render(renderer, deformer, camera, after=legend, field=field,
+                              cage=overlay)
         render_s = time.perf_counter() - start
         io.save_image(out, image)
         if args.verbose:
@@ -289,8 +301,9 @@ def render_image(args, w, out, memory):
     from . import context
     from .image2d import ImageWarp, check_image_matches
 
-    for flag, given in (("--color", args.color is not None),
-                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage),
+    for flag, given in (("--color", args.color is not None), ("--no-colorbar", args.no_colorbar),
+                        ("--camera", args.camera is not None),
+                        ("--show-cage", args.show_cage),
                         ("--up", args.up != "auto"), ("--frame", args.frame != "deformed")):
         if given:
             raise InputError(f"{flag}: applies to 3D models; {args.weights} holds 2D (image) "

@@ -1,72 +1,125 @@
-"""Colouring a scalar per vertex: viridis for values >= 0, a red ramp for negative ones.
+"""Colouring a scalar per vertex: a diverging map, continuous through 0, zero neutral.
 
-Weights of mean value and Green coordinates can be negative; a separate hue (not a
-continuation of viridis) makes such regions unmistakable. The shader side is
-``shaders/include/colormap.glsl``: it samples the 2-row lookup table built here.
+A value v is shown on the symmetric scale [-s, s] with s = max |v|: t = v / s in [-1, 1].
+The colour is built in CIELAB so that its look depends on |t| alone, the sign choosing
+between two opposite hues: lightness falls linearly from a light neutral grey at 0 to a
+dark shade at |t| = 1, chroma grows linearly from 0 (the same for both signs, as steeply
+as sRGB holds for both hues all the way), and the hue is orange for t > 0 and the opposite
+blue for t < 0. So +e and -e have the same lightness and saturation and opposite
+hues, and as e -> 0 both tend to the same grey: a tiny weight of either sign looks alike.
+
+The shader side is ``shaders/include/colormap.glsl``: it samples the one-row lookup table
+built here, whose middle entry is t = 0 exactly.
 """
+import functools
+
 import numpy as np
 
-LUT_SIZE = 256
+LUT_SIZE = 257
+"""Entries of the lookup table, odd so that the middle one is t = 0 exactly."""
+LIGHTNESS = (90.0, 45.0)
+"""CIELAB L* at t = 0 and at |t| = 1."""
+HUE_DEGREES = 60.0
+"""CIELAB hue of positive values (orange); negative ones take the opposite, +180 (blue)."""
 
-# viridis (van der Walt & Smith, CC0): entries 0, 16, ..., 224, 232, 240, 244, 248, 252 and
-# 255 of matplotlib's 256-entry table (denser at the end, where blue turns back up);
-# linear interpolation between them stays within 0.6 % of the full table
-VIRIDIS = np.array([
-    [0.267004, 0.004874, 0.329415], [0.282327, 0.094955, 0.417331],
-    [0.278826, 0.175490, 0.483397], [0.258965, 0.251537, 0.524736],
-    [0.229739, 0.322361, 0.545706], [0.199430, 0.387607, 0.554642],
-    [0.172719, 0.448791, 0.557885], [0.149039, 0.508051, 0.557250],
-    [0.127568, 0.566949, 0.550556], [0.120638, 0.625828, 0.533488],
-    [0.157851, 0.683765, 0.501686], [0.246070, 0.738910, 0.452024],
-    [0.369214, 0.788888, 0.382914], [0.515992, 0.831158, 0.294279],
-    [0.678489, 0.863742, 0.189503], [0.762373, 0.876424, 0.137064],
-    [0.845561, 0.887322, 0.099702], [0.886271, 0.892374, 0.095374],
-    [0.926106, 0.897330, 0.104071], [0.964894, 0.902323, 0.123941],
-    [0.993248, 0.906157, 0.143936]])
-VIRIDIS_AT = np.r_[np.arange(0, 225, 16), 232, 240, 244, 248, 252, 255] / 255.0
-
-# negative weights: from a pale rose just below 0 to a deep crimson at the most negative
-NEGATIVE = np.array([[0.98, 0.80, 0.80], [0.90, 0.35, 0.35], [0.55, 0.0, 0.10]])
-NEGATIVE_AT = np.array([0.0, 0.5, 1.0])
+# D65 white and the XYZ -> linear sRGB matrix (IEC 61966-2-1)
+WHITE = np.array([0.95047, 1.0, 1.08883])
+XYZ_TO_SRGB = np.array([[3.2404542, -1.5371385, -0.4985314],
+                        [-0.9692660, 1.8760108, 0.0415560],
+                        [0.0556434, -0.2040259, 1.0572252]])
 
 
-def _ramp(t, colors, at):
-    t = np.clip(np.asarray(t, dtype=np.float64), 0.0, 1.0)
-    return np.stack([np.interp(t, at, colors[:, c]) for c in range(3)], axis=-1)
+def lab_to_srgb(lab):
+    """(..., 3) CIELAB (D65) -> (..., 3) gamma-encoded sRGB, not clipped."""
+    lab = np.asarray(lab, dtype=np.float64)
+    fy = (lab[..., 0] + 16.0) / 116.0
+    f = np.stack([fy + lab[..., 1] / 500.0, fy, fy - lab[..., 2] / 200.0], axis=-1)
+    delta = 6.0 / 29.0
+    xyz = WHITE * np.where(f > delta, f**3, 3 * delta**2 * (f - 4.0 / 29.0))
+    linear = xyz @ XYZ_TO_SRGB.T
+    return np.where(linear <= 0.0031308, 12.92 * linear,
+                    1.055 * np.abs(linear) ** (1 / 2.4) * np.sign(linear) - 0.055)
 
 
-def viridis(t):
-    """(...,) in [0, 1] -> (..., 3) float64 RGB."""
-    return _ramp(t, VIRIDIS, VIRIDIS_AT)
+def _lab(lightness, chroma, hue_degrees):
+    h = np.radians(hue_degrees)
+    return np.stack([lightness, chroma * np.cos(h), chroma * np.sin(h)], axis=-1)
 
 
-def negative(t):
-    """(...,) in [0, 1] (0 = just below zero, 1 = most negative) -> (..., 3) RGB."""
-    return _ramp(t, NEGATIVE, NEGATIVE_AT)
+def _gamut_chroma(lightness, steps=40):
+    """(...,) the largest chroma sRGB holds at ``lightness`` for both hues (bisection)."""
+    lightness = np.asarray(lightness, dtype=np.float64)
+    low, high = np.zeros_like(lightness), np.full_like(lightness, 150.0)
+    for _ in range(steps):
+        mid = (low + high) / 2.0
+        inside = np.ones(lightness.shape, dtype=bool)
+        for hue in (HUE_DEGREES, HUE_DEGREES + 180.0):
+            rgb = lab_to_srgb(_lab(lightness, mid, hue))
+            inside &= ((rgb >= 0.0) & (rgb <= 1.0)).all(axis=-1)
+        low, high = np.where(inside, mid, low), np.where(inside, high, mid)
+    return low
 
 
-def lookup_table(size=LUT_SIZE):
-    """(2, size, 4) uint8: row 0 viridis, row 1 the negative ramp, opaque."""
-    t = np.linspace(0.0, 1.0, size)
-    rgb = np.stack([viridis(t), negative(t)])
-    lut = np.full((2, size, 4), 255, dtype=np.uint8)
-    lut[..., :3] = np.round(rgb * 255.0)
+def _lightness(a):
+    return LIGHTNESS[0] + (LIGHTNESS[1] - LIGHTNESS[0]) * a
+
+
+@functools.lru_cache(maxsize=1)
+def chroma_slope():
+    """Chroma per unit |t|: the steepest line from 0 that sRGB holds for both hues."""
+    a = np.linspace(1.0 / 64.0, 1.0, 64)
+    return float((_gamut_chroma(_lightness(a)) / a).min())
+
+
+def diverging_lab(t):
+    """(...,) in [-1, 1] -> (..., 3) the CIELAB colour of ``t`` (clipped to [-1, 1])."""
+    t = np.clip(np.asarray(t, dtype=np.float64), -1.0, 1.0)
+    a = np.abs(t)
+    return _lab(_lightness(a), chroma_slope() * a,
+                np.where(t < 0, HUE_DEGREES + 180.0, HUE_DEGREES))
+
+
+def diverging(t):
+    """(...,) in [-1, 1] -> (..., 3) float64 sRGB in [0, 1]."""
+    return np.clip(lab_to_srgb(diverging_lab(t)), 0.0, 1.0)
+
+
+@functools.lru_cache(maxsize=2)
+def _table(size):
+    lut = np.full((1, size, 4), 255, dtype=np.uint8)
+    lut[0, :, :3] = np.round(diverging(np.linspace(-1.0, 1.0, size)) * 255.0)
+    lut.flags.writeable = False
     return lut
 
 
-def value_range(values):
-    """(lowest, highest) for the two ramps: (min or -1 if none < 0, max or 1 if none > 0)."""
-    values = np.asarray(values, dtype=np.float64)
-    low = float(values.min()) if values.size and values.min() < 0 else -1.0
-    high = float(values.max()) if values.size and values.max() > 0 else 1.0
-    return low, high
+def lookup_table(size=LUT_SIZE):
+    """(1, size, 4) uint8: the map from t = -1 (entry 0) to t = 1, opaque."""
+    return _table(size).copy()
 
 
-def map_values(values, value_range_=None):
-    """The colours the shader gives ``values``: (N,) -> (N, 3) float64 RGB (for tests)."""
+def value_scale(values):
+    """s of the symmetric scale [-s, s]: the largest |value| (1 when all are 0)."""
     values = np.asarray(values, dtype=np.float64)
-    low, high = value_range_ or value_range(values)
-    return np.where((values >= 0)[:, None], viridis(values / high), negative(values / low))
+    scale = float(np.abs(values).max()) if values.size else 0.0
+    return scale if scale > 0 else 1.0
+
+
+def map_values(values, scale=None):
+    """The colours the shader gives ``values``: (N,) -> (N, 3) float64 RGB in [0, 1].
+
+    Interpolates the lookup table linearly, as the GPU's texture filtering does.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    scale = value_scale(values) if scale is None else scale
+    t = np.clip(values / scale, -1.0, 1.0)
+    lut = _table(LUT_SIZE)[0, :, :3] / 255.0
+    at = np.linspace(-1.0, 1.0, len(lut))
+    return np.stack([np.interp(t, at, lut[:, c]) for c in range(3)], axis=-1)
+
+
+def tick_label(value):
+    """A scale end as the legend prints it: '+0.83', '-2.5e-04'."""
+    return f"{value:+.2g}" if 1e-2 <= abs(value) < 1e3 else f"{value:+.1e}"
 
 
 def weight_values(weights, vertex):

@@ -121,6 +121,27 @@ def _as_rgba(image):
     return np.ascontiguousarray(image)
 
 
+def letterbox(size, frame_size):
+    """(scale, offset) that fit a frame into ``size`` keeping its aspect ratio, centred.
+
+    Parameters
+    ----------
+    size : (width, height) of the output in pixels
+    frame_size : (width, height) of the frame
+
+    Returns
+    -------
+    scale : (s, s) output pixels per frame pixel, or None where the ratios agree (the
+        frame stretched onto ``size``, exactly)
+    offset : (ox, oy) output pixels (y down) of the frame's origin
+    """
+    sx, sy = size[0] / frame_size[0], size[1] / frame_size[1]
+    if abs(sx - sy) <= 1e-9 * max(sx, sy):
+        return None, (0.0, 0.0)
+    s = min(sx, sy)
+    return (s, s), ((size[0] - s * frame_size[0]) / 2.0, (size[1] - s * frame_size[1]) / 2.0)
+
+
 class ImageWarp(context.GPUObjects):
     """An image warped by a moved polygon, drawn on the GPU.
 
@@ -237,6 +258,9 @@ class ImageWarp(context.GPUObjects):
         background : 4 ints 0..255, RGBA of pixels the warp does not reach (default
             transparent black)
 
+        A ``size`` of another aspect ratio than the image's frame letterboxes: the frame is
+        scaled uniformly to fit and centred, the bands beside it filled as the background.
+
         Returns
         -------
         (H, W, 4) uint8, top row first
@@ -255,7 +279,7 @@ class ImageWarp(context.GPUObjects):
         try:
             fbo.use()
             fbo.clear(*(fill / 255.0))
-            self.draw((width, height))
+            self.draw((width, height), *letterbox((width, height), self.rest_size))
             data = fbo.read(components=4, alignment=1)
         finally:
             context.use_framebuffer(ctx, previous)

@@ -1,14 +1,18 @@
-"""Text and rectangles drawn over the 3D view: status lines, key help, the box of a box select.
+"""Text and rectangles drawn over the view: status lines, key help, the colour legend, the
+box of a box select.
 
 Text is rasterised with Pillow's built-in font (``ImageFont.load_default``, FreeType's
 scalable version where Pillow has FreeType) into one RGBA texture per panel, redrawn only
 when its text changes, and blended over the framebuffer in pixel units
-(``shaders/overlay.vert``, ``overlay.frag``).
+(``shaders/overlay.vert``, ``overlay.frag``); a legend's colour bar is drawn by
+``shaders/colorbar.frag`` from the renderer's colormap texture. Panels of one frame never
+overlap: each goes to its corner and moves along the edge past those placed before it.
 """
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from . import shaders
+from .colormap import tick_label
 
 FONT_PIXELS = 13
 PADDING = 6
@@ -20,6 +24,9 @@ MESSAGE_COLOR = (255, 214, 120, 255)
 ERROR_COLOR = (255, 130, 120, 255)
 BOX_FILL = (0.35, 0.55, 0.95, 0.15)
 BOX_EDGE = (0.35, 0.55, 0.95, 0.9)
+BAR_SIZE = (160, 12)
+"""Pixels (at scale 1) of a legend's colour bar."""
+TICK_PIXELS = 4
 
 
 def load_font(pixels):
@@ -68,6 +75,52 @@ def rasterise(lines, font, colors=None):
     return np.asarray(image)
 
 
+def rasterise_legend(title, ticks, font, bar_size):
+    """A legend panel: a title, room for the colour bar, and tick labels under its left end,
+    middle and right end.
+
+    Parameters
+    ----------
+    title : str
+    ticks : (left, middle, right) str
+    font : a Pillow font
+    bar_size : (width, height) pixels of the bar
+
+    Returns
+    -------
+    image : (H, W, 4) uint8, top row first
+    bar : (x, y, width, height) of the bar in the image, pixels from its top left
+    """
+    ascent, descent = font.getmetrics()
+    line = ascent + descent
+    label_widths = [int(np.ceil(font.getlength(t))) for t in ticks]
+    bar_w, bar_h = bar_size
+    # the end labels align with the bar's ends, inwards: the bar, the title or the three
+    # labels side by side decide the width
+    width = max(bar_w, int(np.ceil(font.getlength(title))),
+                label_widths[0] + label_widths[1] + label_widths[2] + 2 * PADDING)
+    height = line + LINE_GAP + bar_h + TICK_PIXELS + line
+    image = Image.new("RGBA", (width + 2 * PADDING, height + 2 * PADDING), PANEL_COLOR)
+    draw = ImageDraw.Draw(image)
+    draw.text((PADDING, PADDING), title, font=font, fill=TEXT_COLOR)
+    bar_x = PADDING + (width - bar_w) // 2
+    bar_y = PADDING + line + LINE_GAP
+    tick_y = bar_y + bar_h
+    for k, (x, align) in enumerate(((bar_x, 0.0), (bar_x + bar_w // 2, 0.5),
+                                    (bar_x + bar_w - 1, 1.0))):
+        draw.line([(x, tick_y), (x, tick_y + TICK_PIXELS - 1)], fill=TEXT_COLOR)
+        left = int(round(x - align * label_widths[k]))
+        left = min(max(left, PADDING), PADDING + width - label_widths[k])
+        draw.text((left, tick_y + TICK_PIXELS), ticks[k], font=font, fill=TEXT_COLOR)
+    return np.asarray(image), (bar_x, bar_y, bar_w, bar_h)
+
+
+def overlaps(a, b):
+    """Whether rectangles ``(x, y, width, height)`` ``a`` and ``b`` share any area."""
+    return (a[0] < b[0] + b[2] and b[0] < a[0] + a[2]
+            and a[1] < b[1] + b[3] and b[1] < a[1] + a[3])
+
+
 class Overlay:
     """Panels of text and flat rectangles over whatever framebuffer is bound.
 
@@ -81,22 +134,50 @@ class Overlay:
         self.ctx = ctx
         self.font = load_font(max(8, int(round(FONT_PIXELS * scale))))
         self.margin = int(round(MARGIN * scale))
+        self.scale = float(scale)
         self._program = shaders.create_program(ctx, "overlay.vert", "overlay.frag")
         self._vao = ctx.vertex_array(self._program, [])
-        self._panels = {}  # name -> (key, texture)
+        self._bar_program = shaders.create_program(ctx, "overlay.vert", "colorbar.frag")
+        self._bar_vao = ctx.vertex_array(self._bar_program, [])
+        self._panels = {}  # name -> (key, texture, extra)
+        self.placed = []
+        """The rectangles (x, y, width, height) of the panels drawn since ``begin``."""
 
-    def _texture(self, name, lines, colors):
-        key = (tuple(lines), tuple(colors or ()))
+    def begin(self):
+        """Start a frame's panels: none placed yet."""
+        self.placed = []
+
+    def _place(self, width, height, size, corner):
+        """Where a panel of ``width`` x ``height`` goes in ``corner``, below (top corners) or
+        above (bottom corners) every panel placed before it that it would overlap."""
+        x = self.margin if corner.endswith("left") else size[0] - self.margin - width
+        top = corner.startswith("top")
+        y = self.margin if top else size[1] - self.margin - height
+        moved = True
+        while moved:
+            moved = False
+            for other in self.placed:
+                if overlaps((x, y, width, height), other):
+                    y = (other[1] + other[3] + self.margin if top
+                         else other[1] - self.margin - height)
+                    moved = True
+        rect = (x, y, width, height)
+        self.placed.append(rect)
+        return rect
+
+    def _texture(self, name, key, make):
+        """The texture of panel ``name`` for ``key``, made by ``make() -> (image, extra)``
+        only when the key changed; returns (texture, extra)."""
         cached = self._panels.get(name)
         if cached is not None and cached[0] == key:
-            return cached[1]
-        image = rasterise(lines, self.font, colors)
+            return cached[1], cached[2]
+        image, extra = make()
         if cached is not None:
             cached[1].release()
         texture = self.ctx.texture((image.shape[1], image.shape[0]), 4, image.tobytes())
         texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
-        self._panels[name] = (key, texture)
-        return texture
+        self._panels[name] = (key, texture, extra)
+        return texture, extra
 
     def panel(self, name, lines, size, corner="top-left", colors=None):
         """Draw a text panel in a corner ("top-left", "bottom-left", "top-right", ...).
@@ -110,12 +191,46 @@ class Overlay:
         """
         if not lines:
             return
-        texture = self._texture(name, lines, colors)
-        w, h = texture.size
-        x = self.margin if corner.endswith("left") else size[0] - self.margin - w
-        y = self.margin if corner.startswith("top") else size[1] - self.margin - h
+        key = (tuple(lines), tuple(colors or ()))
+        texture, _ = self._texture(name, key,
+                                   lambda: (rasterise(lines, self.font, colors), None))
+        rect = self._place(*texture.size, size, corner)
+        texture.use(0)
+        self._draw(rect, size, (1.0, 1.0, 1.0, 1.0), textured=True)
+
+    def legend(self, title, value_scale, colormap_texture, size, corner="bottom-right"):
+        """A colour legend: ``title``, the colour bar from -value_scale to +value_scale and
+        its tick labels.
+
+        Parameters
+        ----------
+        title : str
+        value_scale : float, s of the symmetric scale [-s, s]
+        colormap_texture : the renderer's lookup table (``Renderer.colormap_texture``)
+        size : (width, height) of the framebuffer
+
+        Returns
+        -------
+        (x, y, width, height) of the colour bar, pixels from the framebuffer's top left
+        """
+        ticks = (tick_label(-value_scale), "0", tick_label(value_scale))
+        bar_size = tuple(int(round(v * self.scale)) for v in BAR_SIZE)
+        texture, bar = self._texture("legend", (title, ticks, bar_size),
+                                     lambda: rasterise_legend(title, ticks, self.font,
+                                                              bar_size))
+        x, y, w, h = self._place(*texture.size, size, corner)
         texture.use(0)
         self._draw((x, y, w, h), size, (1.0, 1.0, 1.0, 1.0), textured=True)
+        prog = self._bar_program
+        rect = (x + bar[0], y + bar[1], bar[2], bar[3])
+        prog["u_rect"] = tuple(float(v) for v in rect)
+        prog["u_viewport"] = (float(size[0]), float(size[1]))
+        prog["u_value_scale"] = 1.0
+        prog["u_colormap"] = 0
+        colormap_texture.use(0)
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        self._bar_vao.render(self.ctx.TRIANGLE_STRIP, vertices=4)
+        return rect
 
     def copy(self, texture, size):
         """Cover the framebuffer with a rendered frame, texel for pixel, no blending.
@@ -153,8 +268,8 @@ class Overlay:
             ctx.disable(ctx.BLEND)
 
     def release(self):
-        for _, texture in self._panels.values():
+        for _, texture, _ in self._panels.values():
             texture.release()
         self._panels.clear()
-        self._vao.release()
-        self._program.release()
+        for obj in (self._bar_vao, self._bar_program, self._vao, self._program):
+            obj.release()

@@ -90,13 +90,12 @@ class ValueField(context.Releasable):
 
     Attributes
     ----------
-    value_range : (lowest, highest); each side maps its part of the colormap onto
-        [lowest, 0) and [0, highest]
+    value_scale : float, s of the symmetric scale [-s, s] the colormap spans (max |value|)
     """
 
     def __init__(self, ctx, values):
         values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1)
-        self.value_range = colormap.value_range(values)
+        self.value_scale = colormap.value_scale(values)
         self.buffer = ctx.buffer(values)
 
     def release(self):
@@ -121,9 +120,9 @@ class Renderer(context.GPUObjects):
             keep(self._valued)
             self._lines = shaders.create_program(ctx, "lines.vert", "lines.frag")
             keep(self._lines)
-            self._lut = ctx.texture((colormap.LUT_SIZE, 2), 4,
-                                    data=colormap.lookup_table().tobytes())
-            keep(self._lut)
+            self.colormap_texture = ctx.texture((colormap.LUT_SIZE, 1), 4,
+                                                data=colormap.lookup_table().tobytes())
+            keep(self.colormap_texture)
         except BaseException:
             self.release()
             raise
@@ -156,9 +155,9 @@ class Renderer(context.GPUObjects):
             prog["u_color"] = tuple(color)
         else:
             content.append((field.buffer, "f", "in_value"))
-            prog["u_value_range"] = field.value_range
+            prog["u_value_scale"] = field.value_scale
             prog["u_colormap"] = 0
-            self._lut.use(0)
+            self.colormap_texture.use(0)
         vao = ctx.vertex_array(prog, content, index_buffer=surface.index_buffer,
                                index_element_size=4)
         try:
@@ -220,8 +219,11 @@ class Offscreen(context.GPUObjects):
     def aspect(self):
         return self.size[0] / self.size[1]
 
-    def render(self, renderer, surface, camera, **kwargs):
+    def render(self, renderer, surface, camera, after=None, **kwargs):
         """Clear, draw with ``renderer.draw`` and read the image back.
+
+        ``after``, optional, is called with the target's size once the scene is drawn, to
+        draw over it (a legend) into the same framebuffer.
 
         Returns
         -------
@@ -231,6 +233,8 @@ class Offscreen(context.GPUObjects):
         self.fbo.use()
         self.fbo.clear(*BACKGROUND, depth=1.0)
         renderer.draw(surface, camera, self.aspect, **kwargs)
+        if after is not None:
+            after(self.size)
         if self._resolved is not self.fbo:
             self.ctx.copy_framebuffer(self._resolved, self.fbo)
         data = self._resolved.read(components=4, alignment=1)

@@ -1,21 +1,19 @@
-// colormap.glsl: a scalar (a cage vertex's weight) to a colour.
+// colormap.glsl: a scalar (a cage vertex's weight) to a colour of the diverging map.
 //
 // colormap(v) -> rgb
-//   v >= 0: viridis over [0, u_value_range.y]        (row 0 of u_colormap)
-//   v <  0: a separate red ramp over [u_value_range.x, 0), so negative weights stand out
-//           (row 1 of u_colormap)
-// uniforms: u_value_range = (most negative value, largest positive value), each nonzero
-// samplers: u_colormap, RGBA8 256 x 2, linear filtering
+//   v on the symmetric scale [-u_value_scale, u_value_scale]: a neutral grey at 0, orange
+//   growing with v > 0, the opposite blue with v < 0 (viewer/colormap.py builds the table)
+// uniforms: u_value_scale = the largest |v| shown, > 0
+// samplers: u_colormap, RGBA8 (odd size) x 1, linear filtering; its middle texel is v = 0
 
 uniform sampler2D u_colormap;
-uniform vec2 u_value_range;
+uniform float u_value_scale;
 
 vec3 colormap(float v)
 {
-    float t = v >= 0.0 ? v / u_value_range.y : v / u_value_range.x;
-    float row = v >= 0.0 ? 0.25 : 0.75;
+    float t = clamp(0.5 + 0.5 * v / u_value_scale, 0.0, 1.0);
     float size = float(textureSize(u_colormap, 0).x);
-    // sample texel centres so 0 and 1 hit the first and last entries exactly
-    float x = (clamp(t, 0.0, 1.0) * (size - 1.0) + 0.5) / size;
-    return texture(u_colormap, vec2(x, row)).rgb;
+    // sample texel centres so -scale, 0 and +scale hit the first, middle and last entries
+    float x = (t * (size - 1.0) + 0.5) / size;
+    return texture(u_colormap, vec2(x, 0.5)).rgb;
 }

@@ -1,0 +1,71 @@
+"""viewer.overlay: panels of one frame never overlap; the legend's colour bar is the map."""
+import itertools
+
+import numpy as np
+import pytest
+
+from viewer import colormap
+from viewer.overlay import Overlay, overlaps
+from viewer.render import Offscreen, Renderer
+
+
+@pytest.fixture(scope="module")
+def overlay(gl_ctx):
+    text = Overlay(gl_ctx)
+    yield text
+    text.release()
+
+
+def test_overlaps():
+    assert overlaps((0, 0, 10, 10), (5, 5, 10, 10))
+    assert not overlaps((0, 0, 10, 10), (10, 0, 10, 10))  # touching edges share no area
+    assert not overlaps((0, 0, 10, 10), (0, 12, 10, 10))
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("size", [(640, 480), (260, 300), (120, 600)])
+def test_panels_in_every_corner_never_overlap(gl_ctx, overlay, size):
+    with Offscreen(gl_ctx, size, samples=0) as target, Renderer(gl_ctx) as renderer:
+        def draw(frame_size):
+            overlay.begin()
+            overlay.panel("status", ["a status line that is rather long"] * 3, frame_size)
+            overlay.panel("help", ["Controls"] + [f"key {k}\tdoes {k}" for k in range(12)],
+                          frame_size, corner="top-right")
+            overlay.panel("messages", ["a message", "another message"], frame_size,
+                          corner="bottom-left")
+            overlay.legend("weight of cage vertex 3", 0.5, renderer.colormap_texture,
+                           frame_size)
+
+        target.render(_Nothing(), None, None, after=draw)
+    assert len(overlay.placed) == 4
+    for a, b in itertools.combinations(overlay.placed, 2):
+        assert not overlaps(a, b), (a, b)
+
+
+@pytest.mark.gl
+def test_the_legend_bar_shows_the_colour_map(gl_ctx, overlay):
+    size = (400, 300)
+    bars = []
+    with Offscreen(gl_ctx, size, samples=0) as target, Renderer(gl_ctx) as renderer:
+        def draw(frame_size):
+            overlay.begin()
+            bars.append(overlay.legend("weights", 0.25, renderer.colormap_texture, frame_size))
+
+        image = target.render(_Nothing(), None, None, after=draw)
+    x, y, width, height = bars[0]
+    assert x + width <= size[0] and y + height <= size[1]  # bottom right, inside
+    assert x > size[0] / 2 and y > size[1] / 2
+    row = image[y + height // 2, x:x + width, :3].astype(float) / 255.0
+    t = (np.arange(width) + 0.5) / width * 2.0 - 1.0  # pixel centres across [-1, 1]
+    np.testing.assert_allclose(row, colormap.map_values(t, 1.0), atol=2.5 / 255)
+    # the panel around the bar is drawn too: its labels and background
+    panel = overlay.placed[0]
+    assert (image[panel[1]:panel[1] + panel[3], panel[0]:panel[0] + panel[2], :3] < 128).mean() \
+        > 0.3
+
+
+class _Nothing:
+    """A renderer that draws nothing (the overlay alone is under test)."""
+
+    def draw(self, surface, camera, aspect, **kwargs):
+        pass
