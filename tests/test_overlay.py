@@ -6,11 +6,13 @@ import pytest
 
 from viewer import colormap
 from viewer.overlay import Overlay, overlaps
-from viewer.render import Offscreen, Renderer
+from viewer.render import Renderer
+from viewer.target import RenderTarget
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def overlay(gl_ctx):
+    # per test, so that it is made once the error check has made gl_ctx current
     text = Overlay(gl_ctx)
     yield text
     text.release()
@@ -25,18 +27,17 @@ def test_overlaps():
 @pytest.mark.gl
 @pytest.mark.parametrize("size", [(640, 480), (260, 300), (120, 600)])
 def test_panels_in_every_corner_never_overlap(gl_ctx, overlay, size):
-    with Offscreen(gl_ctx, size, samples=0) as target, Renderer(gl_ctx) as renderer:
-        def draw(frame_size):
+    with RenderTarget(gl_ctx, size) as target, Renderer(gl_ctx) as renderer:
+        def draw():
             overlay.begin()
-            overlay.panel("status", ["a status line that is rather long"] * 3, frame_size)
+            overlay.panel("status", ["a status line that is rather long"] * 3, size)
             overlay.panel("help", ["Controls"] + [f"key {k}\tdoes {k}" for k in range(12)],
-                          frame_size, corner="top-right")
-            overlay.panel("messages", ["a message", "another message"], frame_size,
+                          size, corner="top-right")
+            overlay.panel("messages", ["a message", "another message"], size,
                           corner="bottom-left")
-            overlay.legend("weight of cage vertex 3", 0.5, renderer.colormap_texture,
-                           frame_size)
+            overlay.legend("weight of cage vertex 3", 0.5, renderer.colormap_texture, size)
 
-        target.render(_Nothing(), None, None, after=draw)
+        target.render(draw)
     assert len(overlay.placed) == 4
     for a, b in itertools.combinations(overlay.placed, 2):
         assert not overlaps(a, b), (a, b)
@@ -46,12 +47,12 @@ def test_panels_in_every_corner_never_overlap(gl_ctx, overlay, size):
 def test_the_legend_bar_shows_the_colour_map(gl_ctx, overlay):
     size = (400, 300)
     bars = []
-    with Offscreen(gl_ctx, size, samples=0) as target, Renderer(gl_ctx) as renderer:
-        def draw(frame_size):
+    with RenderTarget(gl_ctx, size) as target, Renderer(gl_ctx) as renderer:
+        def draw():
             overlay.begin()
-            bars.append(overlay.legend("weights", 0.25, renderer.colormap_texture, frame_size))
+            bars.append(overlay.legend("weights", 0.25, renderer.colormap_texture, size))
 
-        image = target.render(_Nothing(), None, None, after=draw)
+        image = target.render(draw)
     x, y, width, height = bars[0]
     assert x + width <= size[0] and y + height <= size[1]  # bottom right, inside
     assert x > size[0] / 2 and y > size[1] / 2
@@ -63,9 +64,3 @@ def test_the_legend_bar_shows_the_colour_map(gl_ctx, overlay):
     assert (image[panel[1]:panel[1] + panel[3], panel[0]:panel[0] + panel[2], :3] < 128).mean() \
         > 0.3
 
-
-class _Nothing:
-    """A renderer that draws nothing (the overlay alone is under test)."""
-
-    def draw(self, surface, camera, aspect, **kwargs):
-        pass

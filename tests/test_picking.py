@@ -3,7 +3,8 @@ import numpy as np
 
 from viewer.camera import Camera, frame
 from viewer.navigate import ZOOM_STEP, Navigator
-from viewer.picking import Viewport, in_box, pick_nearest, visible_mask
+from viewer.picking import in_box, pick_nearest, visible_mask
+from viewer.viewport import Viewport
 
 SIZE = (200, 100)
 
@@ -73,5 +74,8 @@ def test_navigation_orbit_pan_zoom_frame():
     shift = nav.camera.target - before
     right = nav.camera.view_matrix()[0, :3]
     assert np.dot(shift, right) < 0 and abs(np.dot(shift, nav.camera.view_matrix()[1, :3])) < 1e-9
+    direction = nav.camera.eye - nav.camera.target  # frame_all keeps where it looks from
     nav.frame_all(points + 100.0, 2.0)
-    np.testing.assert_allclose(nav.camera.target, frame(points + 100.0, 2.0).target)
+    expected = frame(points + 100.0, 2.0, direction=direction, up=nav.camera.up)
+    np.testing.assert_allclose(nav.camera.target, expected.target)
+    np.testing.assert_allclose(nav.camera.eye, expected.eye)

@@ -1,20 +1,21 @@
-"""viewer.window and viewer.app: the glfw window, driven by synthetic events.
+"""viewer.window, viewer.app and viewer.stage3d: the window, driven by synthetic events.
 
-The window needs an X display: the tests use $DISPLAY, or start Xvfb (Debian's ``xvfb``)
-for the session, or skip saying why (the ``display`` fixture of conftest). Under Xvfb the
-context is Mesa's llvmpipe on GLX.
+Most tests drive the headless twin (``viewer.window.HeadlessWindow``) on the session's EGL
+context; those marked BOTH_WINDOWS run on a real hidden glfw window too, which needs an X
+display: $DISPLAY, or Xvfb (Debian's ``xvfb``) started for the session (the ``display``
+fixture of conftest). Under Xvfb the context is Mesa's llvmpipe on GLX.
 """
+import itertools
 import os
 import subprocess
 import sys
-import time
 
 import glfw
 import numpy as np
 import pytest
 
-from conftest import (ROOT, click, drag, egl_set_aside, open_window, pair_paths, press,
-                      run_view_once, type_keys)
+from conftest import (BOTH_WINDOWS, GLFW_WINDOW, ROOT, click, drag, open_window, pair_paths,
+                      press, run_view_once, type_keys, window_context)
 from imagecompare import assert_images_match
 from precompute import io
 from precompute.bind import bind
@@ -49,9 +50,11 @@ def bar_files(tmp_path_factory):
 
 
 @pytest.fixture
-def window(display, bar_files, tmp_path):
-    """A fresh 320x240 hidden window on the bar with three methods; files go to tmp_path."""
-    with open_window(bar_files["model"], bar_files["weights"], SIZE, tmp_path) as win:
+def window(request, bar_files, tmp_path):
+    """A fresh 320x240 window on the bar with three methods; files go to tmp_path: the
+    headless twin, or a hidden glfw window where a test parametrizes it with "glfw"."""
+    ctx = window_context(request)
+    with open_window(bar_files["model"], bar_files["weights"], SIZE, tmp_path, ctx) as win:
         yield win
 
 
@@ -106,6 +109,7 @@ def occluded(points, faces, eye, targets):
 # the window shows what the headless renderer writes
 
 
+@BOTH_WINDOWS
 def test_window_image_matches_headless_render(window, bar_files, tmp_path):
     app = window.app
     bent = app.scene.rest.copy()
@@ -135,6 +139,7 @@ def test_window_image_matches_headless_render(window, bar_files, tmp_path):
 # editing through the handlers
 
 
+@BOTH_WINDOWS
 def test_pick_and_drag_moves_vertex_and_model_by_its_weights(window):
     app = window.app
     press(window, glfw.KEY_2)  # harmonic: weights that vanish far from a vertex
@@ -320,6 +325,7 @@ def test_deformation_runs_only_when_the_cage_changes(window):
 # camera
 
 
+@BOTH_WINDOWS
 def test_orbit_pan_zoom_frame_and_resize(window):
     app = window.app
     cam = app.camera
@@ -345,10 +351,7 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     assert np.isfinite(app.camera.eye).all()
     press(window, glfw.KEY_F)  # the moves took vertices off the tight frame: back on
 
-    glfw.set_window_size(window.handle, 400, 300)
-    deadline = time.monotonic() + 5
-    while app.size != (400, 300) and time.monotonic() < deadline:
-        glfw.poll_events()
+    window.resize(400, 300)
     assert app.size == window.framebuffer_size == (400, 300)
     image = window.screenshot()
     assert image.shape == (300, 400, 4)
@@ -356,6 +359,7 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     assert app.pick(projected(window, app.editor.cage[j:j + 1])[0]).index == j
 
 
+@GLFW_WINDOW
 def test_cursor_positions_are_scaled_to_framebuffer_pixels(window, monkeypatch):
     from viewer.window import ViewerWindow
 
@@ -380,8 +384,15 @@ def test_view_toggles_draw(window):
         press(window, key, mods)
         image = window.screenshot()
         assert np.abs(image.astype(int) - plain).max() > 32, f"key {key} changed nothing"
+        if key == glfw.KEY_V:  # the influence colours come with their colour bar, drawn
+            x, y, w, h = app.hud.placed[-1]  # last, on the right edge, low
+            assert x + w == SIZE[0] - app.hud.margin and y > SIZE[1] / 3
     view = app.editor.view
     assert view.model_wireframe and view.influence and not view.cage_edges and view.help
+    # with the help open too, no panel overlaps another
+    from viewer.overlay import overlaps
+
+    assert len(app.hud.placed) >= 3 and not any(overlaps(a, b) for a, b in itertools.combinations(app.hud.placed, 2))
     press(window, glfw.KEY_C)
     assert not view.show_cage
     window.screenshot()
@@ -436,6 +447,16 @@ def test_files_go_to_the_current_folder_by_default(window, tmp_path, monkeypatch
     press(window, glfw.KEY_P)
     assert (tmp_path / "model_screenshot_000.png").exists()
     assert not (app.scene.model_path.parent / "model_screenshot_000.png").exists()
+
+
+def test_samples_the_driver_refuses_are_a_clear_error(gl_ctx, bar_files):
+    from viewer.app import Options
+    from viewer.scene import load_scene
+    from viewer.window import HeadlessWindow
+
+    scene = load_scene(bar_files["model"], bar_files["weights"][:1])
+    with pytest.raises(InputError, match=r"--samples 3: give 0 \(none\)"):
+        HeadlessWindow(scene, gl_ctx, size=SIZE, options=Options(samples=3))
 
 
 def test_user_errors_become_messages_and_the_window_goes_on(window, tmp_path):
@@ -512,7 +533,7 @@ def test_keyframes_play_save_load_and_export(window, tmp_path):
 
 
 def test_weights_of_another_model_or_cage_are_refused(bar_files, tmp_path):
-    from viewer.app import load_scene
+    from viewer.scene import load_scene
 
     model, weights = bar_files["model"], bar_files["weights"]
     w = io.load_weights(weights[0])
@@ -540,17 +561,19 @@ def test_view_command_line_errors_are_one_line(bar_files, tmp_path):
     assert helped.returncode == 0 and "--pose-file" in helped.stdout
 
 
-def test_samples_the_driver_refuses_are_a_clear_error(display, bar_files):
-    from viewer.app import Options, load_scene
-    from viewer.window import ViewerWindow
-
-    scene = load_scene(bar_files["model"], bar_files["weights"][:1])
-    with egl_set_aside(), pytest.raises(InputError, match=r"--samples 3: give 0 \(none\)"):
-        ViewerWindow(scene, size=SIZE, visible=False, options=Options(samples=3))
-
-
 def test_view_command_opens_and_quits(bar_files, tmp_path):
     """The real loop: started under xvfb-run, told to quit by a synthetic Ctrl+Q."""
     done = run_view_once([bar_files["model"], bar_files["weights"][0], "--size", "200x150",
                           "--out-dir", tmp_path])
     assert done.returncode == 0, done.stderr
+
+
+def test_the_help_lists_the_action_table(window):
+    from viewer.hud import help_lines
+
+    app = window.app
+    lines = help_lines(app)
+    shown = app.actions.shown()
+    assert {"save", "xray", "influence", "export"} <= {a.name for a in shown}
+    for action in shown:
+        assert f"{action.key_text}\t{action.label}" in lines

@@ -206,7 +206,8 @@ def cmd_render(args):
     from .camera import frame, framed_points, parse_camera, resolve_up, view_for
     from .deformer import MEMORY_LIMIT, Deformer
     from .overlay import Overlay
-    from .render import CageOverlay, Offscreen, Renderer, ValueField
+    from .render import CageOverlay, Renderer, ValueField
+    from .target import RenderTarget
 
     out = Path(args.output)
     if out.suffix.lower() != ".png":
@@ -255,9 +256,9 @@ def cmd_render(args):
             camera = frame(shown, aspect, **view_for(up))
         renderer = Renderer(ctx)
         objects.append(renderer)
-        target = Offscreen(ctx, size, samples=args.samples)
+        target = RenderTarget(ctx, size, samples=args.samples)
         objects.append(target)
-        overlay = field = legend = None
+        overlay = field = text = None
         if args.show_cage:
             overlay = CageOverlay(ctx, cage, w.cage_faces)
             objects.append(overlay)
@@ -268,12 +269,14 @@ def cmd_render(args):
                 text = Overlay(ctx)
                 objects.append(text)
 
-                def legend(size):
-                    text.legend(f"weight of cage vertex {vertex} ({w.method})",
-                                field.value_scale, renderer.colormap_texture, size)
+        def draw():
+            renderer.draw(deformer, camera, target.aspect, field=field, cage=overlay)
+            if text is not None:
+                text.legend(f"weight of cage vertex {vertex} ({w.method})",
+                            field.value_scale, renderer.colormap_texture, target.size)
+
         start = time.perf_counter()
-        image = target.render(renderer, deformer, camera, after=legend, field=field,
-                              cage=overlay)
+        image = target.render(draw)
         render_s = time.perf_counter() - start
         io.save_image(out, image)
         if args.verbose:
@@ -351,7 +354,8 @@ def render_image(args, w, out, memory):
 def cmd_view(args):
     from precompute import io
 
-    from .app import Options, load_scene
+    from .app import Options
+    from .scene import load_scene
     from .camera import parse_camera
     from .deformer import MEMORY_LIMIT
     from .window import ViewerWindow
