@@ -1,4 +1,4 @@
-"""viewer.anim: keyframes, linear playback, pose files, export to PNG frames and a GIF."""
+"""viewer.anim: keyframes, linear playback, pose files, export to PNG frames, GIF and MP4."""
 import json
 
 import numpy as np
@@ -84,7 +84,7 @@ def test_export_writes_every_frame_and_a_gif(tmp_path):
         image[..., 3] = 255
         return image
 
-    count = export(seq, render, tmp_path / "frames", tmp_path / "anim.gif", fps=2)
+    count = export(seq, render, tmp_path / "frames", [tmp_path / "anim.gif"], fps=2)
     frames = sorted((tmp_path / "frames").glob("frame_*.png"))
     assert count == len(frames) == 5
     assert [int(np.asarray(Image.open(f))[0, 0, 0]) for f in frames] == [0, 50, 100, 150, 200]

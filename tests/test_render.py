@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT, load_pair, pair_paths, tube
 from imagecompare import assert_images_match, image_difference
 from precompute import deform as cpu
-from precompute.io import Weights, load_image, save_mesh, save_weights
+from precompute.io import Weights, load_image, load_weights, save_mesh, save_weights
 from viewer import colormap
 from viewer.camera import Camera, frame, parse_camera
 from viewer.cli import main
@@ -409,6 +409,71 @@ def test_cli_colour_render_has_a_legend_unless_told_not(tmp_path, capsys):
     changed = image_difference(*images) > 0
     rows, cols = np.nonzero(changed)
     assert changed.sum() > 1000 and rows.min() > 120 and cols.max() > 300  # bottom right
+
+
+@pytest.mark.gl
+def test_cli_renders_keyframes_as_mp4_and_gif(tmp_path, capsys):
+    """``--poses`` renders the playback headless; the MP4's last frame is the PNG render of
+    the last keyframe through the same camera, and every keyframe is in the picture."""
+    from test_video import read_mp4
+    from viewer.anim import PoseSequence
+
+    V, F = tube()
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    w = load_weights(weights)
+    poses = [w.cage_vertices, bend_top(w, (1.5, 1.0, 0.0)), bend_top(w, (-1.0, 2.0, 0.5))]
+    PoseSequence(poses).save(tmp_path / "poses.npz")
+    movie_path = tmp_path / "anim.mp4"
+    code, out, err = _run(capsys, "render", model, weights, "--poses", tmp_path / "poses.npz",
+                          "--fps", 3, "-o", movie_path, "--size", "160x120", "--show-cage",
+                          "-v")
+    assert code == 0, err
+    assert "7 frames at 3 fps" in out
+    camera = next(line for line in out.splitlines() if line.startswith("camera: "))[8:]
+    movie, fps = read_mp4(movie_path)
+    assert movie.shape == (7, 120, 160, 3) and fps == 3.0
+    last = tmp_path / "last.obj"
+    save_mesh(last, poses[-1], w.cage_faces)
+    png = tmp_path / "last.png"
+    code, _, err = _run(capsys, "render", model, weights, "--cage", last, "--show-cage",
+                        "-o", png, "--size", "160x120", "--camera", camera)
+    assert code == 0, err
+    assert_images_match(movie[-1], load_image(png)[..., :3], name="mp4-vs-png",
+                        mean_tol=3 / 255, px_threshold=48 / 255, px_fraction=0.03)
+    for frame_image in movie:  # framed on the keyframes: none touches the border
+        assert _border(_drawn(frame_image) & (frame_image.min(axis=2) < 235)).sum() == 0
+    gif = tmp_path / "anim.gif"
+    code, _, err = _run(capsys, "render", model, weights, "--poses", tmp_path / "poses.npz",
+                        "--fps", 3, "-o", gif, "--size", "160x120", "--quiet")
+    assert code == 0, err
+    from PIL import Image
+
+    with Image.open(gif) as animation:
+        assert animation.n_frames == 7 and animation.size == (160, 120)
+
+
+@pytest.mark.gl
+def test_cli_animation_errors(tmp_path, capsys):
+    from viewer.anim import PoseSequence
+
+    V, F = tube(rings=3, around=6)
+    model, weights, cage = _tube_files(tmp_path, V, F)
+    w = load_weights(weights)
+    PoseSequence([w.cage_vertices]).save(tmp_path / "one.npz")
+    PoseSequence([w.cage_vertices, bend_top(w)]).save(tmp_path / "two.npz")
+    two = tmp_path / "two.npz"
+    cases = [
+        (["--poses", two, "-o", tmp_path / "a.png"], ".mp4 or .gif"),
+        (["-o", tmp_path / "a.mp4"], "needs --poses"),
+        (["--poses", tmp_path / "one.npz", "-o", tmp_path / "a.mp4"], "one keyframe"),
+        (["--poses", two, "--cage", cage, "-o", tmp_path / "a.mp4"], "--cage"),
+        (["--poses", two, "--fps", 0, "-o", tmp_path / "a.mp4"], "--fps 0"),
+        (["--poses", tmp_path / "none.npz", "-o", tmp_path / "a.mp4"], "no such file"),
+    ]
+    for extra, needle in cases:
+        code, _, err = _run(capsys, "render", model, weights, "--size", "16x16", *extra)
+        assert code == 2 and err.count("\n") == 1 and needle in err, (extra, err)
+    assert not list(tmp_path.glob("a.*"))
 
 
 @pytest.mark.gl

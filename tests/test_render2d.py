@@ -301,6 +301,31 @@ def test_render_command_writes_the_class_render(gl_ctx, cli_files, tmp_path, cap
 
 
 @pytest.mark.gl
+def test_render_command_animates_keyframes(gl_ctx, cli_files, tmp_path, capsys):
+    """``--poses``: the warp of every frame; the MP4's last frame is the PNG of the last
+    keyframe (on white: MP4 frames are opaque)."""
+    from test_video import read_mp4
+    from viewer.anim import PoseSequence
+
+    w = io.load_weights(cli_files / "w.npz")
+    bent = io.load_polygon(cli_files / "bent.txt")
+    PoseSequence([w.cage_vertices, bent]).save(tmp_path / "poses.json")
+    base = ["render", str(DEMO / "checker.png"), str(cli_files / "w.npz"), "--background",
+            "255,255,255", "--quiet"]
+    assert main(base + ["--poses", str(tmp_path / "poses.json"), "--fps", "4", "-o",
+                        str(tmp_path / "anim.mp4")]) == 0
+    movie, fps = read_mp4(tmp_path / "anim.mp4")
+    assert movie.shape == (5, 256, 256, 3) and fps == 4.0
+    assert main(base + ["--cage", str(cli_files / "bent.txt"), "-o",
+                        str(tmp_path / "bent.png")]) == 0
+    png = io.load_image(tmp_path / "bent.png")[..., :3].astype(int)
+    # H.264 rings along the checker's sharp edges; the last frame is still the bent warp,
+    # far closer to it than the first frame (the rest pose) is
+    last, first = (np.abs(movie[k].astype(int) - png).mean() for k in (-1, 0))
+    assert last < 6.0 and first > 3 * last
+
+
+@pytest.mark.gl
 @pytest.mark.parametrize("change,message", [
     ({"cage": "short.txt"}, "has 7 vertices but the weights' cage has 8"),
     ({"image": "half.png"}, "is 256x128 pixels but"),

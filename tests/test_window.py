@@ -521,6 +521,12 @@ def test_keyframes_play_save_load_and_export(window, tmp_path):
         assert gif.n_frames == 5 and gif.size == SIZE
     first, last = io.load_image(frames[0]), io.load_image(frames[-1])
     assert np.abs(first.astype(int) - last).max() > 32  # the bar bent between them
+    from test_video import read_mp4
+
+    movie, fps = read_mp4(tmp_path / "model.mp4")
+    assert movie.shape == (5, SIZE[1], SIZE[0], 3) and fps == 4.0
+    assert_images_match(movie[-1], last[..., :3], name="mp4-last-frame", mean_tol=3 / 255,
+                        px_threshold=48 / 255, px_fraction=0.02)
     window.frame()
     np.testing.assert_allclose(app.deformer.positions(), cpu_deform(app.weights, bent),
                                atol=1e-5 * np.ptp(rest, axis=0).max())

@@ -172,7 +172,7 @@ ACTIONS = [
             lambda a, k: a.files.save_keyframes()),
     _action("play", "play the keyframes (looping)", ["Space"], "animation",
             lambda a, k: a.toggle_playback(), state=lambda a: a.playback.playing),
-    _action("export", "export the keyframes as PNG frames and a GIF", ["E"], "animation",
+    _action("export", "export the keyframes as PNG frames, a GIF and an MP4", ["E"], "animation",
             lambda a, k: a.files.export_sequence()),
     _action("quit", "quit", ["Ctrl+Q"], "file", lambda a, k: setattr(a, "quit", True)),
 ]

@@ -1,4 +1,4 @@
-"""Sequences of cage poses: keyframes, linear playback, files, and export as PNGs and a GIF.
+"""Sequences of cage poses: keyframes, linear playback, files, and export as PNGs, GIF, MP4.
 
 A sequence file is ``.npz`` or ``.json``:
 
@@ -9,12 +9,15 @@ A sequence file is ``.npz`` or ``.json``:
 No OpenGL here: exporting takes a function that renders one pose into an image.
 """
 import json
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
 from precompute.errors import InputError
 from precompute.io import atomic_write, save_image
+
+from .video import AnimationWriter
 
 FORMAT = "cagedeform-poses"
 VERSION = 1
@@ -174,44 +177,40 @@ class Playback:
         return sequence.pose_at((now - self.start) % sequence.duration)
 
 
-def export(sequence, render, folder, gif_path=None, fps=24):
-    """Render every frame of a sequence's playback; write PNG frames and a looping GIF.
+def export(sequence, render, folder=None, outputs=(), fps=24):
+    """Render every frame of a sequence's playback; write PNG frames and animation files.
 
     Parameters
     ----------
     sequence : PoseSequence with at least two keyframes
     render : callable (M, dim) pose -> (H, W, 3|4) uint8 image
-    folder : path, created if missing; frames are ``frame_0000.png``, ...
-    gif_path : path or None
+    folder : path or None; created if missing, frames ``frame_0000.png``, ...
+    outputs : paths of animations to write, each ``.gif`` (looping) or ``.mp4``
+        (``viewer.video``)
     fps : float
 
     Returns
     -------
     int, the number of frames
     """
-    from PIL import Image
-
     if len(sequence) < 2:
         raise InputError("exporting needs at least two keyframes (K adds the current pose)")
     if not fps > 0:
         raise InputError(f"--fps {fps}: give a positive number of frames per second")
-    folder = Path(folder)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"{folder}: cannot create the frames folder ({exc.strerror})") from None
+    if folder is not None:
+        folder = Path(folder)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{folder}: cannot create the frames folder ({exc.strerror})") \
+                from None
     poses = sequence.sample(fps)
-    frames = []
-    for k, pose in enumerate(poses):
-        image = np.asarray(render(pose))
-        save_image(folder / f"frame_{k:04d}.png", image)
-        if gif_path is not None:
-            frames.append(Image.fromarray(image).convert("RGB"))
-    if gif_path is not None:
-        import io
-
-        buf = io.BytesIO()
-        frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:],
-                       duration=max(1, int(round(1000.0 / fps))), loop=0)
-        atomic_write(Path(gif_path), buf.getvalue())
+    with ExitStack() as stack:
+        writers = [stack.enter_context(AnimationWriter(path, fps)) for path in outputs]
+        for k, pose in enumerate(poses):
+            image = np.asarray(render(pose))
+            if folder is not None:
+                save_image(folder / f"frame_{k:04d}.png", image)
+            for writer in writers:
+                writer.add(image)
     return len(poses)

@@ -33,6 +33,8 @@ EPILOG = """examples:
   cage-viewer render assets/demo/model.obj W.npz --color weights:0 --size 512x512 -o w0.png
   cage-viewer render assets/demo/checker.png W2.npz --cage assets/demo/polygon_bent.txt \
       --background 255,255,255 -o warped.png
+  cage-viewer render assets/demo/model.obj W.npz --poses out/model_poses.npz --fps 24 \
+      -o anim.mp4
 """
 
 
@@ -58,7 +60,13 @@ def build_parser():
     p.add_argument("--cage", default=None, metavar="DEFORMED_CAGE",
                    help="the cage moved (same vertices, same order; in 2D a polygon .txt); "
                    "default: the rest cage")
-    p.add_argument("-o", "--output", required=True, help="image to write (.png)")
+    p.add_argument("-o", "--output", required=True,
+                   help="image to write (.png); with --poses the animation (.mp4 or .gif)")
+    p.add_argument("--poses", default=None, metavar="FILE",
+                   help="render the playback of these keyframes (the .npz or .json the "
+                   "window's Ctrl+K writes) as an animation instead of one pose")
+    p.add_argument("--fps", type=float, default=24.0,
+                   help="frames per second of the --poses animation (default 24)")
     p.add_argument("--size", default=None, metavar="WxH",
                    help=f"image size in pixels (default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}; "
                    "2D: the image's own size)")
@@ -199,21 +207,48 @@ def parse_background(text):
     return values + (255,) * (4 - len(values))
 
 
+def check_output(args):
+    """``-o`` as a Path: a .png, or with ``--poses`` an animation (.mp4, .gif)."""
+    from .video import check_output as check_animation
+
+    out = Path(args.output)
+    if args.poses is not None:
+        return check_animation(out)
+    if out.suffix.lower() != ".png":
+        raise InputError(f"-o {out}: the image is written as PNG; name it *.png (an "
+                         "animation, .mp4 or .gif, needs --poses)")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    return out
+
+
+def load_sequence(args, w):
+    """The keyframes of ``--poses`` for the cage of ``w``, or None."""
+    from .anim import PoseSequence
+
+    if args.poses is None:
+        return None
+    if args.cage is not None:
+        raise InputError("--cage: give either one pose (--cage) or keyframes (--poses)")
+    if not args.fps > 0:
+        raise InputError(f"--fps {args.fps}: give a positive number of frames per second")
+    sequence = PoseSequence.load(args.poses, w.cage_vertices)
+    if len(sequence) < 2:
+        raise InputError(f"{args.poses}: holds one keyframe; an animation needs two or more")
+    return sequence
+
+
 def cmd_render(args):
     from precompute import io
 
-    from . import colormap, context
+    from . import anim, colormap, context
     from .camera import frame, framed_points, parse_camera, resolve_up, view_for
     from .deformer import MEMORY_LIMIT, Deformer
     from .overlay import Overlay
     from .render import CageOverlay, Renderer, ValueField
     from .target import RenderTarget
 
-    out = Path(args.output)
-    if out.suffix.lower() != ".png":
-        raise InputError(f"-o {out}: the image is written as PNG; name it *.png")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    out = check_output(args)
     size = parse_size(args.size)
     vertex = parse_color(args.color)
     if args.gpu_memory is not None and not args.gpu_memory > 0:
@@ -221,8 +256,9 @@ def cmd_render(args):
     memory = MEMORY_LIMIT if args.gpu_memory is None else int(args.gpu_memory * 2**30)
 
     w = io.load_weights(args.weights)
+    sequence = load_sequence(args, w)
     if w.dim == 2:
-        return render_image(args, w, out, memory)
+        return render_image(args, w, out, memory, sequence)
     if args.background is not None:
         raise InputError("--background: sets the colour around a 2D image warp; 3D renders "
                          "have a white background")
@@ -248,12 +284,19 @@ def cmd_render(args):
         deformer = Deformer(ctx, w, faces, path=args.path, memory_limit=memory)
         objects.append(deformer)
         setup_s = time.perf_counter() - start
+        poses = [cage] if sequence is None else sequence.poses
+        if camera is None:
+            # an animation is framed on its keyframes: with coordinates linear in the cage
+            # (MVC, HC) every frame between two keyframes lies within their frame too
+            shown = []
+            for pose in poses:
+                deformer.set_cage(pose)
+                shown.append(framed_points(
+                    args.frame, points, deformer.positions(),
+                    *((w.cage_vertices, pose) if args.show_cage else ())))
+            camera = frame(np.vstack(shown), aspect, **view_for(up))
         deformer.set_cage(cage)
         deformer.update()
-        if camera is None:
-            shown = framed_points(args.frame, points, deformer.positions(),
-                                  *((w.cage_vertices, cage) if args.show_cage else ()))
-            camera = frame(shown, aspect, **view_for(up))
         renderer = Renderer(ctx)
         objects.append(renderer)
         target = RenderTarget(ctx, size, samples=args.samples)
@@ -275,10 +318,20 @@ def cmd_render(args):
                 text.legend(f"weight of cage vertex {vertex} ({w.method})",
                             field.value_scale, renderer.colormap_texture, target.size)
 
+        def render(pose):
+            deformer.set_cage(pose)
+            if overlay is not None:
+                overlay.set_vertices(pose)
+            return target.render(draw)
+
         start = time.perf_counter()
-        image = target.render(draw)
+        if sequence is None:
+            io.save_image(out, target.render(draw))
+            what = "one frame"
+        else:
+            count = anim.export(sequence, render, outputs=[out], fps=args.fps)
+            what = f"{count} frames at {args.fps:g} fps"
         render_s = time.perf_counter() - start
-        io.save_image(out, image)
         if args.verbose:
             print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
             print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
@@ -289,7 +342,8 @@ def cmd_render(args):
                   f" ms (positions + normals), drawing {render_s * 1e3:.1f} ms")
             print(f"camera: {camera.to_json()}")
         if not args.quiet:
-            print(f"wrote {out} ({size[0]}x{size[1]}, deformed by the {deformer.path} path)")
+            print(f"wrote {out} ({size[0]}x{size[1]}, {what}, deformed by the {deformer.path} "
+                  "path)")
     finally:
         for obj in reversed(objects):
             obj.release()
@@ -297,16 +351,17 @@ def cmd_render(args):
     return 0
 
 
-def render_image(args, w, out, memory):
-    """``render`` with 2D weights: the image warped by the moved polygon, on the GPU."""
+def render_image(args, w, out, memory, sequence):
+    """``render`` with 2D weights: the image warped by the moved polygon (or each pose of
+    ``sequence``, an animation), on the GPU."""
     from precompute import io
 
-    from . import context
+    from . import anim, context
     from .image2d import ImageWarp, check_image_matches
 
-    for flag, given in (("--color", args.color is not None), ("--no-colorbar", args.no_colorbar),
-                        ("--camera", args.camera is not None),
-                        ("--show-cage", args.show_cage),
+    for flag, given in (("--color", args.color is not None),
+                        ("--no-colorbar", args.no_colorbar),
+                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage),
                         ("--up", args.up != "auto"), ("--frame", args.frame != "deformed")):
         if given:
             raise InputError(f"{flag}: applies to 3D models; {args.weights} holds 2D (image) "
@@ -330,10 +385,18 @@ def render_image(args, w, out, memory):
             setup_s = time.perf_counter() - start
             warp.set_cage(polygon)
             warp.update()
+            def render(pose):
+                warp.set_cage(pose)
+                return warp.render(size, background=background)
+
             start = time.perf_counter()
-            rgba = warp.render(size, background=background)
+            if sequence is None:
+                io.save_image(out, warp.render(size, background=background))
+                what = "one frame"
+            else:
+                count = anim.export(sequence, render, outputs=[out], fps=args.fps)
+                what = f"{count} frames at {args.fps:g} fps"
             render_s = time.perf_counter() - start
-            io.save_image(out, rgba)
             d = warp.deformer
             if args.verbose:
                 print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
@@ -344,8 +407,8 @@ def render_image(args, w, out, memory):
                 print(f"set-up {setup_s * 1e3:.1f} ms, deformation {d.last_update_s * 1e3:.2f} "
                       f"ms, drawing {render_s * 1e3:.1f} ms")
             if not args.quiet:
-                print(f"wrote {out} ({size[0]}x{size[1]}, the grid deformed by the {d.path} "
-                      "path)")
+                print(f"wrote {out} ({size[0]}x{size[1]}, {what}, the grid deformed by the "
+                      f"{d.path} path)")
     finally:
         ctx.release()
     return 0

@@ -89,14 +89,15 @@ class Files:
         self.app.sequence.save(path)
         self.app.say(f"wrote {len(self.app.sequence)} keyframes to {path}")
 
-    def export_sequence(self, folder=None, gif_path=None):
-        """E: render the keyframes' playback into PNG frames and a GIF."""
+    def export_sequence(self, folder=None, outputs=None):
+        """E: render the keyframes' playback into PNG frames, a GIF and an MP4."""
         app = self.app
         folder = Path(folder or self.out_dir / f"{self.stem}_frames")
-        gif_path = Path(gif_path or self.out_dir / f"{self.stem}.gif")
+        outputs = [Path(p) for p in outputs] if outputs is not None else [
+            self.out_dir / f"{self.stem}{suffix}" for suffix in (".gif", ".mp4")]
         try:
             with app.stage.pose_renderer(app.editor.method) as render:
-                count = anim.export(app.sequence, render, folder, gif_path, app.options.fps)
+                count = anim.export(app.sequence, render, folder, outputs, app.options.fps)
         finally:
             app.forget_shown()  # the deformer holds the last exported pose
-        app.say(f"wrote {count} frames to {folder}/ and {gif_path}")
+        app.say(f"wrote {count} frames to {folder}/ and {', '.join(map(str, outputs))}")
