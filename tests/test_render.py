@@ -85,6 +85,11 @@ def twist(cage_vertices, amount=0.5):
 
 @pytest.fixture(scope="module")
 def renderer(gl_ctx):
+    from viewer.context import make_current
+
+    # set up before the per-test error check makes gl_ctx current: a command-line test that
+    # ran before made and released a context of its own, leaving none current
+    make_current(gl_ctx)
     with Renderer(gl_ctx) as r, RenderTarget(gl_ctx, SIZE, SAMPLES) as target:
         yield r, target
 

@@ -14,7 +14,6 @@ weights the model is the image they were computed for, the cage a polygon file, 
 output the image warped, at its own size, transparent where the warp does not reach.
 """
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
@@ -241,12 +240,9 @@ def load_sequence(args, w):
 def cmd_render(args):
     from precompute import io
 
-    from . import anim, colormap, context
-    from .camera import frame, framed_points, parse_camera, resolve_up, view_for
-    from .deformer import MEMORY_LIMIT, Deformer
-    from .overlay import Overlay
-    from .render import CageOverlay, Renderer, ValueField
-    from .target import RenderTarget
+    from .camera import parse_camera
+    from .deformer import MEMORY_LIMIT
+    from .picture import animate_model, render_model
 
     out = check_output(args)
     size = parse_size(args.size)
@@ -271,83 +267,29 @@ def cmd_render(args):
         raw_to_welded = np.asarray(w.meta.get("cage_raw_to_welded", np.arange(w.n_cage)),
                                    dtype=np.int64)
         cage = io.load_deformed_cage(args.cage, w.cage_vertices, raw_to_welded)
-    values = colormap.weight_values(w, vertex) if vertex is not None else None
-    aspect = size[0] / size[1]
     camera = parse_camera(args.camera) if args.camera is not None else None
-    up = resolve_up(args.up, points)
-
-    ctx = context.create_context()
-    objects = []
-    try:
-        context.check_samples(ctx, args.samples)  # before the weights go to the GPU
-        start = time.perf_counter()
-        deformer = Deformer(ctx, w, faces, path=args.path, memory_limit=memory)
-        objects.append(deformer)
-        setup_s = time.perf_counter() - start
-        poses = [cage] if sequence is None else sequence.poses
-        if camera is None:
-            # an animation is framed on its keyframes: with coordinates linear in the cage
-            # (MVC, HC) every frame between two keyframes lies within their frame too
-            shown = []
-            for pose in poses:
-                deformer.set_cage(pose)
-                shown.append(framed_points(
-                    args.frame, points, deformer.positions(),
-                    *((w.cage_vertices, pose) if args.show_cage else ())))
-            camera = frame(np.vstack(shown), aspect, **view_for(up))
-        deformer.set_cage(cage)
-        deformer.update()
-        renderer = Renderer(ctx)
-        objects.append(renderer)
-        target = RenderTarget(ctx, size, samples=args.samples)
-        objects.append(target)
-        overlay = field = text = None
-        if args.show_cage:
-            overlay = CageOverlay(ctx, cage, w.cage_faces)
-            objects.append(overlay)
-        if values is not None:
-            field = ValueField(ctx, values)
-            objects.append(field)
-            if not args.no_colorbar:
-                text = Overlay(ctx)
-                objects.append(text)
-
-        def draw():
-            renderer.draw(deformer, camera, target.aspect, field=field, cage=overlay)
-            if text is not None:
-                text.legend(f"weight of cage vertex {vertex} ({w.method})",
-                            field.value_scale, renderer.colormap_texture, target.size)
-
-        def render(pose):
-            deformer.set_cage(pose)
-            if overlay is not None:
-                overlay.set_vertices(pose)
-            return target.render(draw)
-
-        start = time.perf_counter()
-        if sequence is None:
-            io.save_image(out, target.render(draw))
-            what = "one frame"
-        else:
-            count = anim.export(sequence, render, outputs=[out], fps=args.fps)
-            what = f"{count} frames at {args.fps:g} fps"
-        render_s = time.perf_counter() - start
-        if args.verbose:
-            print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
-            print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
-                  f"{'sparse' if w.sparse else 'dense'} weights, "
-                  f"GPU memory {deformer.memory_bytes / 2**20:.1f} MiB")
-            print(f"deformation path: {deformer.path_reason}")
-            print(f"set-up {setup_s * 1e3:.1f} ms, deformation {deformer.last_update_s * 1e3:.2f}"
-                  f" ms (positions + normals), drawing {render_s * 1e3:.1f} ms")
-            print(f"camera: {camera.to_json()}")
-        if not args.quiet:
-            print(f"wrote {out} ({size[0]}x{size[1]}, {what}, deformed by the {deformer.path} "
-                  "path)")
-    finally:
-        for obj in reversed(objects):
-            obj.release()
-        ctx.release()
+    options = dict(size=size, camera=camera, color_vertex=vertex, show_cage=args.show_cage,
+                   samples=args.samples, path=args.path, memory_limit=memory, up=args.up,
+                   frame=args.frame, colorbar=not args.no_colorbar)
+    if sequence is None:
+        image, info = render_model(w, faces, cage, **options)
+        io.save_image(out, image)
+        what = "one frame"
+    else:
+        info = animate_model(w, faces, sequence, out, fps=args.fps, **options)
+        what = f"{info['frames']} frames at {args.fps:g} fps"
+    if args.verbose:
+        print(f"renderer: {info['renderer']} ({info['gl_version']})")
+        print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
+              f"{'sparse' if w.sparse else 'dense'} weights, "
+              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+        print(f"deformation path: {info['path_reason']}")
+        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f}"
+              f" ms (positions + normals), drawing {info['render_s'] * 1e3:.1f} ms")
+        print(f"camera: {info['camera']}")
+    if not args.quiet:
+        print(f"wrote {out} ({size[0]}x{size[1]}, {what}, deformed by the {info['path']} "
+              "path)")
     return 0
 
 
@@ -356,8 +298,8 @@ def render_image(args, w, out, memory, sequence):
     ``sequence``, an animation), on the GPU."""
     from precompute import io
 
-    from . import anim, context
-    from .image2d import ImageWarp, check_image_matches
+    from .image2d import check_image_matches
+    from .picture import animate_warp, render_warp
 
     for flag, given in (("--color", args.color is not None),
                         ("--no-colorbar", args.no_colorbar),
@@ -377,40 +319,25 @@ def render_image(args, w, out, memory, sequence):
     polygon = w.cage_vertices
     if args.cage is not None:
         polygon = io.load_deformed_cage(args.cage, w.cage_vertices, np.arange(w.n_cage))
-
-    ctx = context.create_context()
-    try:
-        start = time.perf_counter()
-        with ImageWarp(ctx, w, image, path=args.path, memory_limit=memory) as warp:
-            setup_s = time.perf_counter() - start
-            warp.set_cage(polygon)
-            warp.update()
-            def render(pose):
-                warp.set_cage(pose)
-                return warp.render(size, background=background)
-
-            start = time.perf_counter()
-            if sequence is None:
-                io.save_image(out, warp.render(size, background=background))
-                what = "one frame"
-            else:
-                count = anim.export(sequence, render, outputs=[out], fps=args.fps)
-                what = f"{count} frames at {args.fps:g} fps"
-            render_s = time.perf_counter() - start
-            d = warp.deformer
-            if args.verbose:
-                print(f"renderer: {context.renderer_name(ctx)} ({ctx.info['GL_VERSION']})")
-                print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
-                      f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
-                      f"GPU memory {d.memory_bytes / 2**20:.1f} MiB")
-                print(f"deformation path: {d.path_reason}")
-                print(f"set-up {setup_s * 1e3:.1f} ms, deformation {d.last_update_s * 1e3:.2f} "
-                      f"ms, drawing {render_s * 1e3:.1f} ms")
-            if not args.quiet:
-                print(f"wrote {out} ({size[0]}x{size[1]}, {what}, the grid deformed by the "
-                      f"{d.path} path)")
-    finally:
-        ctx.release()
+    options = dict(size=size, background=background, path=args.path, memory_limit=memory)
+    if sequence is None:
+        rgba, info = render_warp(w, image, polygon, **options)
+        io.save_image(out, rgba)
+        what = "one frame"
+    else:
+        info = animate_warp(w, image, sequence, out, fps=args.fps, **options)
+        what = f"{info['frames']} frames at {args.fps:g} fps"
+    if args.verbose:
+        print(f"renderer: {info['renderer']} ({info['gl_version']})")
+        print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
+              f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
+              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+        print(f"deformation path: {info['path_reason']}")
+        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
+              f"ms, drawing {info['render_s'] * 1e3:.1f} ms")
+    if not args.quiet:
+        print(f"wrote {out} ({size[0]}x{size[1]}, {what}, the grid deformed by the "
+              f"{info['path']} path)")
     return 0
 
 
