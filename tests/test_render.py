@@ -401,19 +401,29 @@ def test_cli_shows_a_z_up_model_upright_filling_the_frame(tmp_path, capsys):
 
 
 @pytest.mark.gl
-def test_cli_colour_render_has_a_legend_unless_told_not(tmp_path, capsys):
+def test_cli_colour_render_keeps_the_model_above_its_legend(gl_ctx, tmp_path, capsys):
+    """The colour bar sits in a band along the bottom that the scene leaves free: above it
+    the picture is the render without the bar at the size that remains."""
+    from viewer.overlay import Overlay
+
     V, F = tube(rings=9)
     model, weights, _ = _tube_files(tmp_path, V, F)
+    scale = colormap.value_scale(colormap.weight_values(load_weights(weights), 11))
+    with Overlay(gl_ctx) as text:
+        band = text.legend_band("weight of cage vertex 11 (mvc)", scale)
+    assert 20 < band < 120
     images = []
-    for extra in ((), ("--no-colorbar",)):
+    for size, extra in (((320, 240), ()), ((320, 240 - band), ("--no-colorbar",))):
         out = tmp_path / f"w{len(images)}.png"
-        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--size", "320x240",
-                            "--color", "weights:11", *extra)
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--size",
+                            f"{size[0]}x{size[1]}", "--color", "weights:11", *extra)
         assert code == 0, err
         images.append(load_image(out))
-    changed = image_difference(*images) > 0
-    rows, cols = np.nonzero(changed)
-    assert changed.sum() > 1000 and rows.min() > 120 and cols.max() > 300  # bottom right
+    with_bar, without = images
+    assert_images_match(with_bar[:240 - band], without, name="above-the-legend")
+    legend = _drawn(with_bar[240 - band:])
+    rows, cols = np.nonzero(legend)
+    assert legend.sum() > 1000 and cols.min() > 100  # the bar and its labels, on the right
 
 
 @pytest.mark.gl

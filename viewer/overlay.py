@@ -11,7 +11,7 @@ overlap: each goes to its corner and moves along the edge past those placed befo
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from . import shaders
+from . import context, shaders
 from .colormap import tick_label
 
 FONT_PIXELS = 13
@@ -121,7 +121,7 @@ def overlaps(a, b):
             and a[1] < b[1] + b[3] and b[1] < a[1] + a[3])
 
 
-class Overlay:
+class Overlay(context.Releasable):
     """Panels of text and flat rectangles over whatever framebuffer is bound.
 
     Parameters
@@ -198,6 +198,18 @@ class Overlay:
         texture.use(0)
         self._draw(rect, size, (1.0, 1.0, 1.0, 1.0), textured=True)
 
+    def _legend_texture(self, title, value_scale):
+        ticks = (tick_label(-value_scale), "0", tick_label(value_scale))
+        bar_size = tuple(int(round(v * self.scale)) for v in BAR_SIZE)
+        return self._texture("legend", (title, ticks, bar_size),
+                             lambda: rasterise_legend(title, ticks, self.font, bar_size))
+
+    def legend_band(self, title, value_scale):
+        """Pixels of height a legend of ``title`` takes along the bottom edge, margins
+        included (what a picture leaves free of the scene for it)."""
+        texture, _ = self._legend_texture(title, value_scale)
+        return texture.size[1] + 2 * self.margin
+
     def legend(self, title, value_scale, colormap_texture, size, corner="bottom-right"):
         """A colour legend: ``title``, the colour bar from -value_scale to +value_scale and
         its tick labels.
@@ -213,11 +225,7 @@ class Overlay:
         -------
         (x, y, width, height) of the colour bar, pixels from the framebuffer's top left
         """
-        ticks = (tick_label(-value_scale), "0", tick_label(value_scale))
-        bar_size = tuple(int(round(v * self.scale)) for v in BAR_SIZE)
-        texture, bar = self._texture("legend", (title, ticks, bar_size),
-                                     lambda: rasterise_legend(title, ticks, self.font,
-                                                              bar_size))
+        texture, bar = self._legend_texture(title, value_scale)
         x, y, w, h = self._place(*texture.size, size, corner)
         texture.use(0)
         self._draw((x, y, w, h), size, (1.0, 1.0, 1.0, 1.0), textured=True)

@@ -117,6 +117,7 @@ def _model_frames(w, faces, poses, size, camera, color_vertex, show_cage, sample
     if len(faces) == 0:
         raise InputError("the model has no faces; render draws triangle meshes")
     values = colormap.weight_values(w, color_vertex) if color_vertex is not None else None
+    title = f"weight of cage vertex {color_vertex} ({w.method})"
     view = view_for(resolve_up(up, w.points)) if camera is None else None
     ctx = context.create_context()
     objects = []
@@ -126,15 +127,6 @@ def _model_frames(w, faces, poses, size, camera, color_vertex, show_cage, sample
         deformer = Deformer(ctx, w, faces, path=path, memory_limit=memory_limit)
         objects.append(deformer)
         setup_s = time.perf_counter() - start
-        if camera is None:
-            shown = []
-            for pose in poses:
-                deformer.set_cage(pose)
-                shown.append(framed_points(frame_mode, w.points, deformer.positions(),
-                                           *((w.cage_vertices, pose) if show_cage else ())))
-            camera = frame(np.vstack(shown), size[0] / size[1], **view)
-        deformer.set_cage(poses[0])
-        deformer.update()
         renderer = Renderer(ctx)
         objects.append(renderer)
         target = RenderTarget(ctx, size, samples=samples)
@@ -149,12 +141,27 @@ def _model_frames(w, faces, poses, size, camera, color_vertex, show_cage, sample
             if colorbar:
                 text = Overlay(ctx)
                 objects.append(text)
+        # the scene keeps above the legend's band, so the colour bar never hides the model
+        band = text.legend_band(title, field.value_scale) if text is not None else 0
+        band = band if band < target.size[1] // 2 else 0
+        scene = (0, band, target.size[0], target.size[1] - band)  # from the bottom, as GL
+        aspect = scene[2] / scene[3]
+        if camera is None:
+            shown = []
+            for pose in poses:
+                deformer.set_cage(pose)
+                shown.append(framed_points(frame_mode, w.points, deformer.positions(),
+                                           *((w.cage_vertices, pose) if show_cage else ())))
+            camera = frame(np.vstack(shown), aspect, **view)
+        deformer.set_cage(poses[0])
+        deformer.update()
 
         def draw():
-            renderer.draw(deformer, camera, target.aspect, field=field, cage=overlay)
+            target.fbo.viewport = scene
+            renderer.draw(deformer, camera, aspect, field=field, cage=overlay)
+            target.fbo.viewport = (0, 0, *target.size)
             if text is not None:
-                text.legend(f"weight of cage vertex {color_vertex} ({w.method})",
-                            field.value_scale, renderer.colormap_texture, target.size)
+                text.legend(title, field.value_scale, renderer.colormap_texture, target.size)
 
         def render(pose):
             deformer.set_cage(pose)
