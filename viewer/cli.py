@@ -237,6 +237,19 @@ def load_sequence(args, w):
     return sequence
 
 
+def write_output(out, fps, sequence, still, animate):
+    """Write ``-o``: the PNG of ``still() -> (image, info)`` or, with keyframes, the
+    animation ``animate() -> info`` writes. Returns (info, what was written, in words)."""
+    from precompute import io
+
+    if sequence is None:
+        image, info = still()
+        io.save_image(out, image)
+        return info, "one frame"
+    info = animate()
+    return info, f"{info['frames']} frames at {fps:g} fps"
+
+
 def cmd_render(args):
     from precompute import io
 
@@ -271,13 +284,10 @@ def cmd_render(args):
     options = dict(size=size, camera=camera, color_vertex=vertex, show_cage=args.show_cage,
                    samples=args.samples, path=args.path, memory_limit=memory, up=args.up,
                    frame=args.frame, colorbar=not args.no_colorbar)
-    if sequence is None:
-        image, info = render_model(w, faces, cage, **options)
-        io.save_image(out, image)
-        what = "one frame"
-    else:
-        info = animate_model(w, faces, sequence, out, fps=args.fps, **options)
-        what = f"{info['frames']} frames at {args.fps:g} fps"
+    info, what = write_output(out, args.fps, sequence,
+                              lambda: render_model(w, faces, cage, **options),
+                              lambda: animate_model(w, faces, sequence, out, fps=args.fps,
+                                                    **options))
     if args.verbose:
         print(f"renderer: {info['renderer']} ({info['gl_version']})")
         print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
@@ -320,13 +330,10 @@ def render_image(args, w, out, memory, sequence):
     if args.cage is not None:
         polygon = io.load_deformed_cage(args.cage, w.cage_vertices, np.arange(w.n_cage))
     options = dict(size=size, background=background, path=args.path, memory_limit=memory)
-    if sequence is None:
-        rgba, info = render_warp(w, image, polygon, **options)
-        io.save_image(out, rgba)
-        what = "one frame"
-    else:
-        info = animate_warp(w, image, sequence, out, fps=args.fps, **options)
-        what = f"{info['frames']} frames at {args.fps:g} fps"
+    info, what = write_output(out, args.fps, sequence,
+                              lambda: render_warp(w, image, polygon, **options),
+                              lambda: animate_warp(w, image, sequence, out, fps=args.fps,
+                                                   **options))
     if args.verbose:
         print(f"renderer: {info['renderer']} ({info['gl_version']})")
         print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
