@@ -44,6 +44,24 @@ def test_panels_in_every_corner_never_overlap(gl_ctx, overlay, size):
 
 
 @pytest.mark.gl
+def test_panels_keep_clear_of_reserved_rectangles(gl_ctx, overlay):
+    size = (640, 480)
+    side = (440, 8, 192, 464)  # a window panel along the right edge
+    with RenderTarget(gl_ctx, size) as target, Renderer(gl_ctx) as renderer:
+        def draw():
+            overlay.begin(reserved=[side])
+            overlay.panel("help", ["Controls", "a\tb"], size, corner="top-right")
+            overlay.legend("weights", 0.5, renderer.colormap_texture, size)
+
+        target.render(draw)
+    help_, legend = overlay.placed
+    for rect in overlay.placed:
+        assert not overlaps(rect, side)
+        assert rect[0] + rect[2] == side[0] - overlay.margin  # beside it, on its left
+    assert legend[1] + legend[3] == size[1] - overlay.margin and help_[1] == overlay.margin
+
+
+@pytest.mark.gl
 def test_the_legend_bar_shows_the_colour_map(gl_ctx, overlay):
     size = (400, 300)
     bars = []

@@ -22,6 +22,7 @@ from precompute.bind import bind
 from precompute.deform import deform as cpu_deform
 from precompute.errors import InputError
 from viewer.camera import FRAME_MARGIN
+from viewer.overlay import overlaps
 
 
 SIZE = (320, 240)
@@ -385,14 +386,12 @@ def test_view_toggles_draw(window):
         image = window.screenshot()
         assert np.abs(image.astype(int) - plain).max() > 32, f"key {key} changed nothing"
         if key == glfw.KEY_V:  # the influence colours come with their colour bar, drawn
-            x, y, w, h = app.hud.placed[-1]  # last, on the right edge, low
+            x, y, w, h = app.hud.placed[-1]  # last, on the right edge, low (no panel here)
             assert x + w == SIZE[0] - app.hud.margin and y > SIZE[1] / 3
     view = app.editor.view
     assert view.model_wireframe and view.influence and not view.cage_edges and view.help
-    # with the help open too, no panel overlaps another
-    from viewer.overlay import overlaps
-
-    assert len(app.hud.placed) >= 3 and not any(overlaps(a, b) for a, b in itertools.combinations(app.hud.placed, 2))
+    # no overlay panel overlaps another
+    assert not any(overlaps(a, b) for a, b in itertools.combinations(app.hud.placed, 2))
     press(window, glfw.KEY_C)
     assert not view.show_cage
     window.screenshot()
@@ -438,6 +437,20 @@ def test_save_writes_what_precompute_deform_writes(window, bar_files, tmp_path):
     press(window, glfw.KEY_P)
     shot = tmp_path / "model_screenshot_000.png"
     assert shot.exists() and io.load_image(shot).shape == (SIZE[1], SIZE[0], 4)
+
+
+def test_the_colour_bar_keeps_clear_of_the_panel(gl_ctx, bar_files, tmp_path):
+    with open_window(bar_files["model"], bar_files["weights"], (800, 600), tmp_path, gl_ctx,
+                     panel=True) as win:
+        app = win.app
+        app.editor.select([0])
+        press(win, glfw.KEY_V)
+        win.screenshot()
+        win.screenshot()  # the panel's rectangle is the one of the frame before
+        x0, y0, x1, y1 = app.panel.window_rect
+        legend = app.hud.placed[-1]
+        assert not overlaps(legend, (x0, y0, x1 - x0, y1 - y0))
+        assert legend[0] >= 0 and legend[0] + legend[2] == x0 - app.hud.margin
 
 
 def test_files_go_to_the_current_folder_by_default(window, tmp_path, monkeypatch):

@@ -53,10 +53,12 @@ class Hud(Overlay):
 
     def draw(self, app, size):
         view = app.editor.view
-        self.begin()
+        shown = app.panel.window_rect if view.panel else None  # as drawn the frame before
+        self.begin(() if shown is None else [(shown[0], shown[1], shown[2] - shown[0],
+                                              shown[3] - shown[1])])
         if view.overlay:
             self.panel("status", status_lines(app), size)
-        if view.help:
+        if view.help and not view.panel:  # with the panel, the help is its Keys section
             self.panel("help", help_lines(app), size, corner="top-right")
         messages = app.recent_messages()
         if messages:

@@ -142,20 +142,29 @@ class Overlay(context.Releasable):
         self._panels = {}  # name -> (key, texture, extra)
         self.placed = []
         """The rectangles (x, y, width, height) of the panels drawn since ``begin``."""
+        self._reserved = []
 
-    def begin(self):
-        """Start a frame's panels: none placed yet."""
+    def begin(self, reserved=()):
+        """Start a frame's panels: none placed yet; ``reserved`` rectangles (x, y, width,
+        height) are taken by something else (the window's panel) and kept clear."""
         self.placed = []
+        self._reserved = [tuple(r) for r in reserved]
 
     def _place(self, width, height, size, corner):
-        """Where a panel of ``width`` x ``height`` goes in ``corner``, below (top corners) or
-        above (bottom corners) every panel placed before it that it would overlap."""
-        x = self.margin if corner.endswith("left") else size[0] - self.margin - width
-        top = corner.startswith("top")
+        """Where a panel of ``width`` x ``height`` goes in ``corner``: beside the reserved
+        rectangles it would overlap, then below (top corners) or above (bottom corners)
+        every panel placed before it that it would overlap."""
+        left, top = corner.endswith("left"), corner.startswith("top")
+        x = self.margin if left else size[0] - self.margin - width
         y = self.margin if top else size[1] - self.margin - height
         moved = True
         while moved:
             moved = False
+            for other in self._reserved:
+                if overlaps((x, y, width, height), other):
+                    x = other[0] + other[2] + self.margin if left else (
+                        other[0] - self.margin - width)
+                    moved = True
             for other in self.placed:
                 if overlaps((x, y, width, height), other):
                     y = (other[1] + other[3] + self.margin if top
