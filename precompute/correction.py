@@ -11,7 +11,10 @@ in the weights) that restores both, on the support given:
 ``offset`` is the part of the reproduction that the row does not hold: for Green
 coordinates the face term ``sum psi_j n_j`` of the (dense) face weights, zero otherwise.
 
-- Signed: d + 1 linear constraints, one (d+1) x (d+1) solve per row.
+- Signed: d + 1 linear constraints, one (d+1) x (d+1) solve per row. Where the support is
+  nearly affinely dependent that solution has huge weights of both signs; such a row
+  (absolute sum over ``_WILD`` times the row's) takes the non-negative solution instead,
+  which is bounded, when one exists.
 - Positive: a bounded least-squares problem over at most a few dozen variables, solved
   by an active-set method started from a feasible point (Lawson-Hanson non-negative
   least squares on the constraints). A non-negative solution exists exactly when ``p``
@@ -38,6 +41,9 @@ __all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k"
 # at rounding level (~1e-15); the margin covers ill-conditioned supports.
 CONSTRAINT_TOL = 1e-10
 _PIVOT_TOL = 1e-13  # relative pivot below which a direction of a Gram matrix is dropped
+# a signed correction whose weights' absolute sum exceeds this many times the row's (an
+# ill-conditioned support) is replaced by the non-negative one where that exists
+_WILD = 4.0
 
 
 @njit(**JIT)
@@ -218,17 +224,24 @@ def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
             for j in range(k):
                 x[j] = xs[j]
             return True
-    if _nnls(A, b, x, free, ws, c, k) > tol:
+    # fix every negative weight at zero at once and project again (exact for the sum
+    # alone); a non-negative result is a feasible start near the optimum
+    start = False
+    while signed_ok and not start:
+        n_free = 0
+        for j in range(k):
+            free[j] = free[j] and xs[j] >= 0.0
+            n_free += free[j]
+        if n_free == 0 or _project(A, b, w, free, xs, lam, ws, c, k) > tol:
+            break
+        start = True
+        for j in range(k):
+            start = start and (xs[j] >= 0.0 or not free[j])
+    if start:
+        for j in range(k):
+            x[j] = xs[j] if free[j] else 0.0
+    elif _nnls(A, b, x, free, ws, c, k) > tol:
         return False
-    if signed_ok:
-        # start from the feasible point nearest the signed solution on the segment to it
-        t = 1.0
-        for j in range(k):
-            if xs[j] < 0.0:
-                t = min(t, x[j] / (x[j] - xs[j]))
-        for j in range(k):
-            x[j] += t * (xs[j] - x[j])
-            free[j] = x[j] > 0.0
     # x is feasible; walk towards w keeping x >= 0 and A x = b
     for _ in range(4 * k + 10):
         _project(A, b, w, free, xs, lam, ws, c, k)
@@ -339,8 +352,17 @@ def _kernel(cand, cval, dense, k, V, P, off, scale, positive, tol, blocks, out_i
                 free[j] = True
             _fill_columns(A, V, P, row, idx, scale, k, d)
             bad = not positive and _project(A, b, w, free, x, lam, ws, c, k) > tol
-            if positive or bad:
-                # a signed row on affinely dependent vertices takes the positive route
+            wild = False
+            if not positive and not bad:
+                l1x = 0.0
+                l1w = 0.0
+                for j in range(k):
+                    l1x += abs(x[j])
+                    l1w += abs(w[j])
+                wild = l1x > _WILD * max(l1w, 1.0)
+            if positive or bad or wild:
+                # a signed row on (nearly) affinely dependent vertices takes the positive
+                # route, whose weights are bounded
                 bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
             moved = bad and n_cand > k
             if moved:
@@ -372,7 +394,7 @@ def _kernel(cand, cval, dense, k, V, P, off, scale, positive, tol, blocks, out_i
                     w[j] = cval[row, j]
                     free[j] = True
                 _fill_columns(A, V, P, row, idx, scale, k, d)
-                _project(A, b, w, free, x, lam, ws, c, k)
+                bad = _project(A, b, w, free, x, lam, ws, c, k) > tol
             for j in range(k):
                 out_idx[row, j] = idx[j]
                 out_val[row, j] = x[j]
