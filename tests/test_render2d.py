@@ -201,10 +201,15 @@ def test_background_and_size(gl_ctx):
     covered = plain[..., 3] > 0
     np.testing.assert_array_equal(filled[covered], plain[covered])
     assert (filled[~covered] == [9, 8, 7, 6]).all() and (~covered).sum() > 1000
-    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128))
+    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128), background=(9, 8, 7, 6))
     assert wide.shape == (128, 384, 4)
-    # the frame is stretched onto the output: the same fraction of it is covered
-    assert abs((wide[..., 3] > 0).mean() - covered.mean()) < 0.01
+    # another aspect ratio letterboxes: the square frame scaled to 128 x 128, centred, and
+    # the bands beside it the background (the demo's warp stays inside its frame)
+    small = gpu_warp(gl_ctx, w, bent, image, size=(128, 128), background=(9, 8, 7, 6))
+    assert_images_match(wide[:, 128:256], small, name="letterboxed")
+    assert (wide[:, :128] == [9, 8, 7, 6]).all() and (wide[:, 256:] == [9, 8, 7, 6]).all()
+    tall = gpu_warp(gl_ctx, w, bent, image, size=(128, 384), background=(9, 8, 7, 6))
+    assert_images_match(tall[128:256], small, name="letterboxed-tall")
 
 
 @pytest.mark.gl
@@ -293,6 +298,31 @@ def test_render_command_writes_the_class_render(gl_ctx, cli_files, tmp_path, cap
     white = io.load_image(out2)
     assert white.shape == (64, 128, 4) and (white[..., 3] == 255).all()
     assert (white[0, 0] == 255).all()  # a corner outside the warp
+
+
+@pytest.mark.gl
+def test_render_command_animates_keyframes(gl_ctx, cli_files, tmp_path, capsys):
+    """``--poses``: the warp of every frame; the MP4's last frame is the PNG of the last
+    keyframe (on white: MP4 frames are opaque)."""
+    from test_video import read_mp4
+    from viewer.anim import PoseSequence
+
+    w = io.load_weights(cli_files / "w.npz")
+    bent = io.load_polygon(cli_files / "bent.txt")
+    PoseSequence([w.cage_vertices, bent]).save(tmp_path / "poses.json")
+    base = ["render", str(DEMO / "checker.png"), str(cli_files / "w.npz"), "--background",
+            "255,255,255", "--quiet"]
+    assert main(base + ["--poses", str(tmp_path / "poses.json"), "--fps", "4", "-o",
+                        str(tmp_path / "anim.mp4")]) == 0
+    movie, fps = read_mp4(tmp_path / "anim.mp4")
+    assert movie.shape == (5, 256, 256, 3) and fps == 4.0
+    assert main(base + ["--cage", str(cli_files / "bent.txt"), "-o",
+                        str(tmp_path / "bent.png")]) == 0
+    png = io.load_image(tmp_path / "bent.png")[..., :3].astype(int)
+    # H.264 rings along the checker's sharp edges; the last frame is still the bent warp,
+    # far closer to it than the first frame (the rest pose) is
+    last, first = (np.abs(movie[k].astype(int) - png).mean() for k in (-1, 0))
+    assert last < 6.0 and first > 3 * last
 
 
 @pytest.mark.gl

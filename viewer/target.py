@@ -39,7 +39,8 @@ class RenderTarget(context.GPUObjects):
     ----------
     ctx : moderngl.Context
     size : (int, int)
-    samples : int, multisampling (capped by the driver; 0 for none)
+    samples : int, multisampling: 0 for none, else a count ``context.check_samples``
+        accepts (an InputError names the valid ones)
     depth : "buffer" (a depth renderbuffer), "texture" (a depth texture that ``read_depth``
         reads; no multisampling) or None
 
@@ -53,7 +54,7 @@ class RenderTarget(context.GPUObjects):
     def __init__(self, ctx, size, samples=0, depth="buffer"):
         self.ctx = ctx
         self.size = check_size(ctx, size)
-        self.samples = min(int(samples), ctx.max_samples) if samples else 0
+        self.samples = context.check_samples(ctx, samples)
         if depth == "texture" and self.samples:
             raise ValueError("a depth texture is read back: give samples=0")
         self._objects = []
