@@ -5,10 +5,10 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, load_pair, pair_paths
+from conftest import ROOT, load_pair, pair_paths, tube
 from imagecompare import assert_images_match, image_difference
 from precompute import deform as cpu
-from precompute.io import Weights, load_image, save_mesh, save_weights
+from precompute.io import Weights, load_image, load_weights, save_mesh, save_weights
 from viewer import colormap
 from viewer.camera import Camera, frame, parse_camera
 from viewer.cli import main
@@ -85,6 +85,11 @@ def twist(cage_vertices, amount=0.5):
 
 @pytest.fixture(scope="module")
 def renderer(gl_ctx):
+    from viewer.context import make_current
+
+    # set up before the per-test error check makes gl_ctx current: a command-line test that
+    # ran before made and released a context of its own, leaving none current
+    make_current(gl_ctx)
     with Renderer(gl_ctx) as r, RenderTarget(gl_ctx, SIZE, SAMPLES) as target:
         yield r, target
 
@@ -177,22 +182,31 @@ def test_image_is_read_back_top_row_first(gl_ctx, renderer):
 
 
 @pytest.mark.gl
-def test_negative_values_are_coloured_apart(gl_ctx, renderer, bar):
+def test_values_are_coloured_by_the_diverging_map(gl_ctx, renderer):
+    """The lower half of a tube at -a, the upper at +a, on the scale 1 (the top cap's
+    centre): a = 1 paints blue against orange, a = 2e-4 two halves that look alike."""
     draw, target = renderer
-    V, F, w, middle = bar
-    values = np.where(V[:, 1] < middle, -1.0, np.interp(V[:, 1], [middle, V[:, 1].max()],
-                                                       [0.2, 1.0]))
+    V, F = tube()
     camera = frame(V, target.aspect)
-    with Deformer(gl_ctx, w, F) as d, ValueField(gl_ctx, values) as field:
-        image = draw.render(target, d, camera, field=field).astype(float)
-    red = (image[..., 0] > 1.5 * image[..., 1]) & (image[..., 0] > 1.5 * image[..., 2])
-    surface = image_difference(image.astype(np.uint8),
-                               np.full(image.shape, 255, np.uint8)) > 0
-    low_rows = project(camera, V[V[:, 1] < middle - 0.3], SIZE)[0][:, 1].min()
-    high_rows = project(camera, V[V[:, 1] > middle + 0.3], SIZE)[0][:, 1].max()
-    below, above = slice(int(low_rows) + 10, None), slice(0, int(high_rows) - 10)
-    assert red[below][surface[below]].mean() > 0.5
-    assert red[above][surface[above]].mean() < 0.02
+    rows = {}
+    for name, (lo, hi) in {"low": (0.5, 1.5), "high": (2.5, 3.5)}.items():
+        band = project(camera, V[(V[:, 1] > lo) & (V[:, 1] < hi)], SIZE)[0][:, 1]
+        rows[name] = slice(int(band.min()) + 2, int(band.max()) - 2)
+    means = {}
+    with StaticSurface(gl_ctx, V, F) as mesh:
+        for amount in (1.0, 2e-4):
+            values = np.where(V[:, 1] < 2.0, -amount, amount)
+            values[-1] = 1.0
+            with ValueField(gl_ctx, values) as field:
+                image = draw.render(target, mesh, camera, field=field)
+            drawn = image_difference(image, np.full(image.shape, 255, np.uint8)) > 0
+            means[amount] = {name: image[r][drawn[r]][:, :3].astype(float).mean(axis=0)
+                             for name, r in rows.items()}
+    low, high = means[1.0]["low"], means[1.0]["high"]
+    assert low[2] > low[0] + 40 and high[0] > high[2] + 40  # blue below, orange above
+    low, high = means[2e-4]["low"], means[2e-4]["high"]
+    assert np.abs(low - high).max() < 2.0
+    assert np.ptp(low) < 2.0  # grey: as neutral as the shading leaves it
 
 
 @pytest.mark.gl
@@ -222,28 +236,6 @@ def test_every_gpu_object_releases_twice(gl_ctx, bar):
     for obj in reversed(objects):
         obj.release()
         obj.release()
-
-
-def test_colormap_tables():
-    lut = colormap.lookup_table()
-    assert lut.shape == (2, colormap.LUT_SIZE, 4) and lut.dtype == np.uint8
-    np.testing.assert_allclose(colormap.viridis([0.0, 1.0]), colormap.VIRIDIS[[0, -1]])
-    colours = colormap.map_values(np.array([-0.5, -0.01, 0.0, 0.5, 1.0]))
-    r, g, b = colours[:2].T
-    assert (r > g).all() and (r > b).all()  # negative: red hues
-    np.testing.assert_allclose(colours[2], colormap.VIRIDIS[0])
-    assert colormap.value_range(np.array([0.2, 0.8])) == (-1.0, pytest.approx(0.8))
-
-
-def test_weight_values_dense_and_sparse():
-    dense = np.array([[0.5, 0.5, 0.0], [0.1, 0.2, 0.7]], np.float32)
-    base = dict(method="mvc", points=np.zeros((2, 3)), cage_vertices=np.zeros((3, 3)),
-                cage_faces=np.zeros((1, 3), np.int32))
-    w = Weights(**base, vertex_weights=dense)
-    s = Weights(**base, vertex_index=np.array([[0, 1], [1, 2]], np.int32),
-                vertex_value=np.array([[0.5, 0.5], [0.2, 0.7]], np.float32))
-    np.testing.assert_allclose(colormap.weight_values(w, 2), [0.0, 0.7])
-    np.testing.assert_allclose(colormap.weight_values(s, 1), [0.5, 0.2])
 
 
 # ---------------------------------------------------------------------------------------
@@ -320,7 +312,7 @@ def test_cli_rest_render_matches_the_renderer(gl_ctx, renderer, tmp_path, bar_fi
     # the command makes and releases a context of its own: gl_ctx is not current after it
     out = tmp_path / "bent.png"
     code, _, err = _run(capsys, "render", model, weights, "--cage", bent, "-o", out,
-                        "--size", f"{SIZE[0]}x{SIZE[1]}", "--path", "shader")
+                        "--size", f"{SIZE[0]}x{SIZE[1]}", "--path", "shader", "--frame", "rest")
     assert code == 0, err
     assert_images_match(load_image(out), expected, name="cli-bent")
 
@@ -347,6 +339,173 @@ def test_cli_maps_a_deformed_cage_in_the_raw_file_layout(tmp_path, bar, capsys):
         assert code == 0, err
         images.append(load_image(out))
     np.testing.assert_array_equal(images[0], images[1])
+
+
+def _tube_files(folder, V, F, stretch=(0.0, 0.0, 0.0)):
+    """The model, its layered-cage weights and the cage with its top layer moved."""
+    CV, CF, W = layered_cage(V)
+    w = Weights("mvc", V, CV, CF.astype(np.int32), vertex_weights=W)
+    model, weights, cage = folder / "tube.obj", folder / "tube.npz", folder / "moved.obj"
+    save_mesh(model, V, F)
+    save_weights(weights, w)
+    save_mesh(cage, bend_top(w, stretch), w.cage_faces)
+    return model, weights, cage
+
+
+def _drawn(image):
+    """(H, W) bool: the pixels that are not background."""
+    return image_difference(image, np.full(image.shape, 255, np.uint8)) > 0
+
+
+def _border(mask):
+    return np.r_[mask[0], mask[-1], mask[:, 0], mask[:, -1]]
+
+
+@pytest.mark.gl
+def test_cli_frames_the_stretched_model_and_its_cage(tmp_path, capsys):
+    """The default camera frames what is drawn: stretched far beyond its rest pose, neither
+    the model nor its cage touches the image border, and together they fill the frame."""
+    V, F = tube()
+    model, weights, cage = _tube_files(tmp_path, V, F, stretch=(3.0, 4.0, 1.0))
+    images = {}
+    for mode in ("deformed", "rest"):
+        out = tmp_path / f"{mode}.png"
+        code, _, err = _run(capsys, "render", model, weights, "--cage", cage, "--show-cage",
+                            "-o", out, "--size", "160x120", "--frame", mode)
+        assert code == 0, err
+        images[mode] = _drawn(load_image(out))
+    drawn = images["deformed"]
+    assert _border(drawn).sum() == 0
+    rows, cols = np.nonzero(drawn)
+    assert max(np.ptp(rows) / 120, np.ptp(cols) / 160) > 0.85
+    # framed on the rest pose, the same picture is cut by the border
+    assert _border(images["rest"]).mean() > 0.05
+
+
+@pytest.mark.gl
+def test_cli_shows_a_z_up_model_upright_filling_the_frame(tmp_path, capsys):
+    V, F = tube()
+    V = np.c_[V[:, 0], -V[:, 2], V[:, 1]]  # standing on z = 0
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    extents = {}
+    for up in ("auto", "y"):
+        out = tmp_path / f"{up}.png"
+        code, out_text, err = _run(capsys, "render", model, weights, "-o", out, "--size",
+                                   "128x128", "--up", up, "-v")
+        assert code == 0, err
+        rows, cols = np.nonzero(_drawn(load_image(out)))
+        extents[up] = (np.ptp(rows) / 128, np.ptp(cols) / 128)
+    height, width = extents["auto"]
+    assert height > 0.85 and height > 2.5 * width  # upright, top to bottom
+    assert max(extents["y"]) < height  # seen with y up: lying towards the camera
+
+
+@pytest.mark.gl
+def test_cli_colour_render_keeps_the_model_above_its_legend(gl_ctx, tmp_path, capsys):
+    """The colour bar sits in a band along the bottom that the scene leaves free: above it
+    the picture is the render without the bar at the size that remains."""
+    from viewer.overlay import Overlay
+
+    V, F = tube(rings=9)
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    scale = colormap.value_scale(colormap.weight_values(load_weights(weights), 11))
+    with Overlay(gl_ctx) as text:
+        band = text.legend_band("weight of cage vertex 11 (mvc)", scale)
+    assert 20 < band < 120
+    images = []
+    for size, extra in (((320, 240), ()), ((320, 240 - band), ("--no-colorbar",))):
+        out = tmp_path / f"w{len(images)}.png"
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--size",
+                            f"{size[0]}x{size[1]}", "--color", "weights:11", *extra)
+        assert code == 0, err
+        images.append(load_image(out))
+    with_bar, without = images
+    assert_images_match(with_bar[:240 - band], without, name="above-the-legend")
+    legend = _drawn(with_bar[240 - band:])
+    rows, cols = np.nonzero(legend)
+    assert legend.sum() > 1000 and cols.min() > 100  # the bar and its labels, on the right
+
+
+@pytest.mark.gl
+def test_cli_renders_keyframes_as_mp4_and_gif(tmp_path, capsys):
+    """``--poses`` renders the playback headless; the MP4's last frame is the PNG render of
+    the last keyframe through the same camera, and every keyframe is in the picture."""
+    from test_video import read_mp4
+    from viewer.anim import PoseSequence
+
+    V, F = tube()
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    w = load_weights(weights)
+    poses = [w.cage_vertices, bend_top(w, (1.5, 1.0, 0.0)), bend_top(w, (-1.0, 2.0, 0.5))]
+    PoseSequence(poses).save(tmp_path / "poses.npz")
+    movie_path = tmp_path / "anim.mp4"
+    code, out, err = _run(capsys, "render", model, weights, "--poses", tmp_path / "poses.npz",
+                          "--fps", 3, "-o", movie_path, "--size", "160x120", "--show-cage",
+                          "-v")
+    assert code == 0, err
+    assert "7 frames at 3 fps" in out
+    camera = next(line for line in out.splitlines() if line.startswith("camera: "))[8:]
+    movie, fps = read_mp4(movie_path)
+    assert movie.shape == (7, 120, 160, 3) and fps == 3.0
+    last = tmp_path / "last.obj"
+    save_mesh(last, poses[-1], w.cage_faces)
+    png = tmp_path / "last.png"
+    code, _, err = _run(capsys, "render", model, weights, "--cage", last, "--show-cage",
+                        "-o", png, "--size", "160x120", "--camera", camera)
+    assert code == 0, err
+    assert_images_match(movie[-1], load_image(png)[..., :3], name="mp4-vs-png",
+                        mean_tol=3 / 255, px_threshold=48 / 255, px_fraction=0.03)
+    for frame_image in movie:  # framed on the keyframes: none touches the border
+        assert _border(_drawn(frame_image) & (frame_image.min(axis=2) < 235)).sum() == 0
+    gif = tmp_path / "anim.gif"
+    code, _, err = _run(capsys, "render", model, weights, "--poses", tmp_path / "poses.npz",
+                        "--fps", 3, "-o", gif, "--size", "160x120", "--quiet")
+    assert code == 0, err
+    from PIL import Image
+
+    with Image.open(gif) as animation:
+        assert animation.n_frames == 7 and animation.size == (160, 120)
+
+
+@pytest.mark.gl
+def test_cli_animation_errors(tmp_path, capsys):
+    from viewer.anim import PoseSequence
+
+    V, F = tube(rings=3, around=6)
+    model, weights, cage = _tube_files(tmp_path, V, F)
+    w = load_weights(weights)
+    PoseSequence([w.cage_vertices]).save(tmp_path / "one.npz")
+    PoseSequence([w.cage_vertices, bend_top(w)]).save(tmp_path / "two.npz")
+    two = tmp_path / "two.npz"
+    cases = [
+        (["--poses", two, "-o", tmp_path / "a.png"], ".mp4 or .gif"),
+        (["-o", tmp_path / "a.mp4"], "needs --poses"),
+        (["--poses", tmp_path / "one.npz", "-o", tmp_path / "a.mp4"], "one keyframe"),
+        (["--poses", two, "--cage", cage, "-o", tmp_path / "a.mp4"], "--cage"),
+        (["--poses", two, "--fps", 0, "-o", tmp_path / "a.mp4"], "--fps 0"),
+        (["--poses", tmp_path / "none.npz", "-o", tmp_path / "a.mp4"], "no such file"),
+    ]
+    for extra, needle in cases:
+        code, _, err = _run(capsys, "render", model, weights, "--size", "16x16", *extra)
+        assert code == 2 and err.count("\n") == 1 and needle in err, (extra, err)
+    assert not list(tmp_path.glob("a.*"))
+
+
+@pytest.mark.gl
+def test_cli_samples_must_be_a_count_the_driver_takes(tmp_path, capsys):
+    V, F = tube(rings=3, around=6)
+    model, weights, _ = _tube_files(tmp_path, V, F)
+    out = tmp_path / "x.png"
+    for samples in (3, 5, 6, 1000, -1):
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--samples",
+                            samples, "--size", "16x16")
+        assert code == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"error: --samples {samples}: give 0") and "GL_MAX_SAMPLES" in err
+        assert not out.exists()
+    for samples in (0, 1, 2):
+        code, _, err = _run(capsys, "render", model, weights, "-o", out, "--samples",
+                            samples, "--size", "16x16")
+        assert code == 0, err
 
 
 def test_cli_errors_are_one_line(tmp_path, bar_files, capsys):

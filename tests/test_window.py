@@ -5,6 +5,7 @@ context; those marked BOTH_WINDOWS run on a real hidden glfw window too, which n
 display: $DISPLAY, or Xvfb (Debian's ``xvfb``) started for the session (the ``display``
 fixture of conftest). Under Xvfb the context is Mesa's llvmpipe on GLX.
 """
+import itertools
 import os
 import subprocess
 import sys
@@ -20,6 +21,8 @@ from precompute import io
 from precompute.bind import bind
 from precompute.deform import deform as cpu_deform
 from precompute.errors import InputError
+from viewer.camera import FRAME_MARGIN
+from viewer.overlay import overlaps
 
 
 SIZE = (320, 240)
@@ -122,7 +125,8 @@ def test_window_image_matches_headless_render(window, bar_files, tmp_path):
     out = tmp_path / "headless.png"
     subprocess.run([sys.executable, "-m", "viewer", "render", str(bar_files["model"]),
                     str(bar_files["weights"][0]), "--cage", str(cage_path), "--show-cage",
-                    "--size", f"{SIZE[0]}x{SIZE[1]}", "--quiet", "-o", str(out)],
+                    "--size", f"{SIZE[0]}x{SIZE[1]}", "--quiet", "-o", str(out),
+                    "--frame", "rest"],  # the window's camera, framed when it opened
                    check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                    timeout=120)
     expected = io.load_image(out)
@@ -337,13 +341,16 @@ def test_orbit_pan_zoom_frame_and_resize(window):
     drag(window, far, far + [10.0, 10.0], button=glfw.MOUSE_BUTTON_MIDDLE)
     assert np.linalg.norm(app.camera.target - cam.target) > 1e-3
     press(window, glfw.KEY_F)
-    target = app.camera.target
-    np.testing.assert_allclose(target, (app.scene.rest.min(0) + app.scene.rest.max(0)) / 2,
-                               atol=1e-9)
+    # F frames what is drawn, centred: here the cage around the model
+    pixels = projected(window, np.vstack([app.deformer.positions(), app.editor.cage]))
+    ndc = 2.0 * pixels / app.size - 1.0
+    assert np.abs(ndc).max() == pytest.approx(1.0 / FRAME_MARGIN, abs=1e-5)
+    np.testing.assert_allclose(ndc.max(axis=0), -ndc.min(axis=0), atol=0.01)
     press(window, glfw.KEY_LEFT)
     press(window, glfw.KEY_UP, glfw.MOD_SHIFT)
     press(window, glfw.KEY_MINUS)
     assert np.isfinite(app.camera.eye).all()
+    press(window, glfw.KEY_F)  # the moves took vertices off the tight frame: back on
 
     window.resize(400, 300)
     assert app.size == window.framebuffer_size == (400, 300)
@@ -378,8 +385,13 @@ def test_view_toggles_draw(window):
         press(window, key, mods)
         image = window.screenshot()
         assert np.abs(image.astype(int) - plain).max() > 32, f"key {key} changed nothing"
+        if key == glfw.KEY_V:  # the influence colours come with their colour bar, drawn
+            x, y, w, h = app.hud.placed[-1]  # last, on the right edge, low (no panel here)
+            assert x + w == SIZE[0] - app.hud.margin and y > SIZE[1] / 3
     view = app.editor.view
     assert view.model_wireframe and view.influence and not view.cage_edges and view.help
+    # no overlay panel overlaps another
+    assert not any(overlaps(a, b) for a, b in itertools.combinations(app.hud.placed, 2))
     press(window, glfw.KEY_C)
     assert not view.show_cage
     window.screenshot()
@@ -425,6 +437,39 @@ def test_save_writes_what_precompute_deform_writes(window, bar_files, tmp_path):
     press(window, glfw.KEY_P)
     shot = tmp_path / "model_screenshot_000.png"
     assert shot.exists() and io.load_image(shot).shape == (SIZE[1], SIZE[0], 4)
+
+
+def test_the_colour_bar_keeps_clear_of_the_panel(gl_ctx, bar_files, tmp_path):
+    with open_window(bar_files["model"], bar_files["weights"], (800, 600), tmp_path, gl_ctx,
+                     panel=True) as win:
+        app = win.app
+        app.editor.select([0])
+        press(win, glfw.KEY_V)
+        win.screenshot()
+        win.screenshot()  # the panel's rectangle is the one of the frame before
+        x0, y0, x1, y1 = app.panel.window_rect
+        legend = app.hud.placed[-1]
+        assert not overlaps(legend, (x0, y0, x1 - x0, y1 - y0))
+        assert legend[0] >= 0 and legend[0] + legend[2] == x0 - app.hud.margin
+
+
+def test_files_go_to_the_current_folder_by_default(window, tmp_path, monkeypatch):
+    app = window.app
+    monkeypatch.chdir(tmp_path)
+    app.options.out_dir = None
+    press(window, glfw.KEY_P)
+    assert (tmp_path / "model_screenshot_000.png").exists()
+    assert not (app.scene.model_path.parent / "model_screenshot_000.png").exists()
+
+
+def test_samples_the_driver_refuses_are_a_clear_error(gl_ctx, bar_files):
+    from viewer.app import Options
+    from viewer.scene import load_scene
+    from viewer.window import HeadlessWindow
+
+    scene = load_scene(bar_files["model"], bar_files["weights"][:1])
+    with pytest.raises(InputError, match=r"--samples 3: give 0 \(none\)"):
+        HeadlessWindow(scene, gl_ctx, size=SIZE, options=Options(samples=3))
 
 
 def test_user_errors_become_messages_and_the_window_goes_on(window, tmp_path):
@@ -489,6 +534,12 @@ def test_keyframes_play_save_load_and_export(window, tmp_path):
         assert gif.n_frames == 5 and gif.size == SIZE
     first, last = io.load_image(frames[0]), io.load_image(frames[-1])
     assert np.abs(first.astype(int) - last).max() > 32  # the bar bent between them
+    from test_video import read_mp4
+
+    movie, fps = read_mp4(tmp_path / "model.mp4")
+    assert movie.shape == (5, SIZE[1], SIZE[0], 3) and fps == 4.0
+    assert_images_match(movie[-1], last[..., :3], name="mp4-last-frame", mean_tol=3 / 255,
+                        px_threshold=48 / 255, px_fraction=0.02)
     window.frame()
     np.testing.assert_allclose(app.deformer.positions(), cpu_deform(app.weights, bent),
                                atol=1e-5 * np.ptp(rest, axis=0).max())

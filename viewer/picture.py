@@ -1,8 +1,10 @@
 """Headless pictures as numpy arrays: a model deformed by its cage, or an image warped by
-its polygon, drawn on the GPU (EGL) in a context made and released for the call.
+its polygon, drawn on the GPU (EGL) in a context made and released for the call; and the
+same for every frame of a keyframed animation, written as an MP4 or a GIF.
 
-``cage-viewer render`` is these two functions and a PNG writer.
+``cage-viewer render`` is these functions and a PNG writer.
 """
+import contextlib
 import time
 
 import numpy as np
@@ -13,13 +15,14 @@ from precompute.io import Weights
 from . import context
 from .deformer import MEMORY_LIMIT
 
-__all__ = ["render_model", "render_warp"]
+__all__ = ["render_model", "render_warp", "animate_model", "animate_warp"]
 
 
 def render_model(w: Weights, faces: np.ndarray, cage: np.ndarray | None = None, *,
                  size: tuple[int, int] = (800, 800), camera=None, color_vertex: int | None = None,
                  show_cage: bool = False, samples: int = 4, path: str = "auto",
-                 memory_limit: int = MEMORY_LIMIT) -> tuple[np.ndarray, dict]:
+                 memory_limit: int = MEMORY_LIMIT, up: str = "auto", frame: str = "deformed",
+                 colorbar: bool = True) -> tuple[np.ndarray, dict]:
     """Render a 3D model deformed by a moved cage, shaded, on a white background.
 
     Parameters
@@ -28,13 +31,19 @@ def render_model(w: Weights, faces: np.ndarray, cage: np.ndarray | None = None, 
     faces : (T, 3) int, the model's triangles
     cage : (M, 3) float64, the moved cage (default: the rest cage)
     size : (width, height) in pixels
-    camera : viewer.camera.Camera, optional; default: framed on the rest pose (with the
-        cage when ``show_cage``), seen from the front-right-above
-    color_vertex : int, optional; colour the surface by this cage vertex's weights
+    camera : viewer.camera.Camera, optional; default: framed on what is drawn (``frame``:
+        the deformed model, with the cage when ``show_cage``), seen from the
+        front-right-above with ``up`` up (``viewer.camera.resolve_up``)
+    color_vertex : int, optional; colour the surface by this cage vertex's weights (the
+        diverging map of ``viewer.colormap``, with a colour bar when ``colorbar``)
     show_cage : bool, draw the moved cage's edges and vertices
-    samples : int, multisample anti-aliasing samples (0 for none)
+    samples : int, multisample anti-aliasing samples (0 for none, else a power of two up
+        to the driver's GL_MAX_SAMPLES)
     path : "auto", "shader" or "cpu": where positions are computed
     memory_limit : int, bytes of GPU memory the weights may take
+    up : "auto", "x", "y" or "z"
+    frame : "rest", "deformed" or "both"
+    colorbar : bool
 
     Returns
     -------
@@ -48,53 +57,128 @@ def render_model(w: Weights, faces: np.ndarray, cage: np.ndarray | None = None, 
     >>> image.shape
     (800, 800, 4)
     """
+    cage = w.cage_vertices if cage is None else np.asarray(cage, dtype=np.float64)
+    with _model_frames(w, faces, [cage], size, camera, color_vertex, show_cage, samples, path,
+                       memory_limit, up, frame, colorbar) as (render, info):
+        start = time.perf_counter()
+        image = render(cage)
+        info["render_s"] = time.perf_counter() - start
+    return image, info
+
+
+def animate_model(w: Weights, faces: np.ndarray, sequence, output, *, fps: float = 24.0,
+                  **options) -> dict:
+    """Render the playback of keyframed cage poses and write it as an MP4 or a GIF.
+
+    Parameters
+    ----------
+    w, faces : as for ``render_model``
+    sequence : viewer.anim.PoseSequence of (M, 3) cages, two keyframes or more
+    output : path ending .mp4 or .gif (``viewer.video``)
+    fps : float, frames per second, linear between keyframes
+    **options : the keyword arguments of ``render_model``; the default camera frames every
+        keyframe (for coordinates linear in the cage, MVC and HC, that holds the frames
+        between them too)
+
+    Returns
+    -------
+    dict: that of ``render_model``, plus frames
+    """
+    from . import anim
+
+    with _model_frames(w, faces, sequence.poses, *_model_options(**options)) as (render, info):
+        start = time.perf_counter()
+        info["frames"] = anim.export(sequence, render, outputs=[output], fps=fps)
+        info["render_s"] = time.perf_counter() - start
+    return info
+
+
+def _model_options(size=(800, 800), camera=None, color_vertex=None, show_cage=False,
+                   samples=4, path="auto", memory_limit=MEMORY_LIMIT, up="auto",
+                   frame="deformed", colorbar=True):
+    return (size, camera, color_vertex, show_cage, samples, path, memory_limit, up, frame,
+            colorbar)
+
+
+@contextlib.contextmanager
+def _model_frames(w, faces, poses, size, camera, color_vertex, show_cage, samples, path,
+                  memory_limit, up, frame_mode, colorbar):
+    """A context on which ``render(pose) -> (H, W, 4) uint8`` draws the model deformed by
+    any cage pose through one camera (by default framed on all of ``poses``); yields
+    (render, info)."""
     from . import colormap
-    from .camera import frame
+    from .camera import frame, framed_points, resolve_up, view_for
     from .deformer import Deformer
+    from .overlay import Overlay
     from .render import CageOverlay, Renderer, ValueField
     from .target import RenderTarget
 
     faces = np.asarray(faces)
     if len(faces) == 0:
         raise InputError("the model has no faces; render draws triangle meshes")
-    cage = w.cage_vertices if cage is None else np.asarray(cage, dtype=np.float64)
     values = colormap.weight_values(w, color_vertex) if color_vertex is not None else None
-    if camera is None:
-        # framed on the rest pose, so renders of one model with different cages line up
-        shown = np.vstack([w.points, w.cage_vertices]) if show_cage else w.points
-        camera = frame(shown, size[0] / size[1])
+    title = f"weight of cage vertex {color_vertex} ({w.method})"
+    view = view_for(resolve_up(up, w.points)) if camera is None else None
     ctx = context.create_context()
     objects = []
     try:
+        context.check_samples(ctx, samples)  # before the weights go to the GPU
         start = time.perf_counter()
         deformer = Deformer(ctx, w, faces, path=path, memory_limit=memory_limit)
         objects.append(deformer)
         setup_s = time.perf_counter() - start
-        deformer.set_cage(cage)
-        deformer.update()
         renderer = Renderer(ctx)
         objects.append(renderer)
         target = RenderTarget(ctx, size, samples=samples)
         objects.append(target)
-        overlay = field = None
+        overlay = field = text = None
         if show_cage:
-            overlay = CageOverlay(ctx, cage, w.cage_faces)
+            overlay = CageOverlay(ctx, poses[0], w.cage_faces)
             objects.append(overlay)
         if values is not None:
             field = ValueField(ctx, values)
             objects.append(field)
-        start = time.perf_counter()
-        image = renderer.render(target, deformer, camera, field=field, cage=overlay)
+            if colorbar:
+                text = Overlay(ctx)
+                objects.append(text)
+        # the scene keeps above the legend's band, so the colour bar never hides the model
+        band = text.legend_band(title, field.value_scale) if text is not None else 0
+        band = band if band < target.size[1] // 2 else 0
+        scene = (0, band, target.size[0], target.size[1] - band)  # from the bottom, as GL
+        aspect = scene[2] / scene[3]
+        if camera is None:
+            shown = []
+            for pose in poses:
+                deformer.set_cage(pose)
+                shown.append(framed_points(frame_mode, w.points, deformer.positions(),
+                                           *((w.cage_vertices, pose) if show_cage else ())))
+            camera = frame(np.vstack(shown), aspect, **view)
+        deformer.set_cage(poses[0])
+        deformer.update()
+
+        def draw():
+            target.fbo.viewport = scene
+            renderer.draw(deformer, camera, aspect, field=field, cage=overlay)
+            target.fbo.viewport = (0, 0, *target.size)
+            if text is not None:
+                text.legend(title, field.value_scale, renderer.colormap_texture, target.size)
+
+        def render(pose):
+            deformer.set_cage(pose)
+            if overlay is not None:
+                overlay.set_vertices(pose)
+            return target.render(draw)
+
         info = {"renderer": context.renderer_name(ctx), "gl_version": ctx.info["GL_VERSION"],
                 "path": deformer.path, "path_reason": deformer.path_reason,
                 "memory_bytes": deformer.memory_bytes, "camera": camera.to_json(),
-                "setup_s": setup_s, "update_s": deformer.last_update_s,
-                "render_s": time.perf_counter() - start}
+                "setup_s": setup_s}
+        yield render, info
+        info["update_s"] = deformer.last_update_s
     finally:
         for obj in reversed(objects):
             obj.release()
         ctx.release()
-    return image, info
 
 
 def render_warp(w: Weights, image: np.ndarray, polygon: np.ndarray | None = None, *,
@@ -109,7 +193,8 @@ def render_warp(w: Weights, image: np.ndarray, polygon: np.ndarray | None = None
         at another resolution)
     polygon : (M, 2) float64, the moved polygon in the weights' pixel frame (default: the
         rest polygon)
-    size : (width, height) of the output (default: the image's)
+    size : (width, height) of the output (default: the image's); another aspect ratio
+        letterboxes
     background : (R, G, B, A) 0..255 where the warp does not reach (default transparent)
     path : "auto", "shader" or "cpu"
     memory_limit : int, bytes
@@ -124,27 +209,57 @@ def render_warp(w: Weights, image: np.ndarray, polygon: np.ndarray | None = None
     --------
     >>> warped, _ = render_warp(w, load_image("checker.png"), moved)   # doctest: +SKIP
     """
+    polygon = w.cage_vertices if polygon is None else np.asarray(polygon, dtype=np.float64)
+    with _warp_frames(w, image, size, background, path, memory_limit) as (render, info):
+        start = time.perf_counter()
+        rgba = render(polygon)
+        info["render_s"] = time.perf_counter() - start
+    return rgba, info
+
+
+def animate_warp(w: Weights, image: np.ndarray, sequence, output, *, fps: float = 24.0,
+                 size: tuple[int, int] | None = None, background=None, path: str = "auto",
+                 memory_limit: int = MEMORY_LIMIT) -> dict:
+    """Warp an image by every frame of keyframed polygon poses; write an MP4 or a GIF.
+
+    Parameters as for ``render_warp``, and ``sequence`` (viewer.anim.PoseSequence of
+    (M, 2) polygons), ``output`` (.mp4 or .gif), ``fps``. Returns its info dict, plus
+    frames.
+    """
+    from . import anim
+
+    with _warp_frames(w, image, size, background, path, memory_limit) as (render, info):
+        start = time.perf_counter()
+        info["frames"] = anim.export(sequence, render, outputs=[output], fps=fps)
+        info["render_s"] = time.perf_counter() - start
+    return info
+
+
+@contextlib.contextmanager
+def _warp_frames(w, image, size, background, path, memory_limit):
+    """A context on which ``render(polygon) -> (H, W, 4) uint8`` warps the image; yields
+    (render, info)."""
     from .image2d import ImageWarp
 
     image = np.asarray(image)
     height, width = image.shape[:2]
     size = (width, height) if size is None else size
-    polygon = w.cage_vertices if polygon is None else np.asarray(polygon, dtype=np.float64)
     ctx = context.create_context()
     try:
         start = time.perf_counter()
         with ImageWarp(ctx, w, image, path=path, memory_limit=memory_limit) as warp:
             setup_s = time.perf_counter() - start
-            warp.set_cage(polygon)
-            warp.update()
-            start = time.perf_counter()
-            rgba = warp.render(size, background=background)
+
+            def render(polygon):
+                warp.set_cage(polygon)
+                return warp.render(size, background=background)
+
             d = warp.deformer
             info = {"renderer": context.renderer_name(ctx),
                     "gl_version": ctx.info["GL_VERSION"], "path": d.path,
                     "path_reason": d.path_reason, "memory_bytes": d.memory_bytes,
-                    "setup_s": setup_s, "update_s": d.last_update_s,
-                    "render_s": time.perf_counter() - start}
+                    "setup_s": setup_s}
+            yield render, info
+            info["update_s"] = d.last_update_s
     finally:
         ctx.release()
-    return rgba, info

@@ -89,13 +89,12 @@ class ValueField(context.Releasable):
 
     Attributes
     ----------
-    value_range : (lowest, highest); each side maps its part of the colormap onto
-        [lowest, 0) and [0, highest]
+    value_scale : float, s of the symmetric scale [-s, s] the colormap spans (max |value|)
     """
 
     def __init__(self, ctx, values):
         values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1)
-        self.value_range = colormap.value_range(values)
+        self.value_scale = colormap.value_scale(values)
         self.buffer = ctx.buffer(values)
 
     def release(self):
@@ -120,9 +119,9 @@ class Renderer(context.GPUObjects):
             keep(self._valued)
             self._lines = shaders.create_program(ctx, "lines.vert", "lines.frag")
             keep(self._lines)
-            self._lut = ctx.texture((colormap.LUT_SIZE, 2), 4,
-                                    data=colormap.lookup_table().tobytes())
-            keep(self._lut)
+            self.colormap_texture = ctx.texture((colormap.LUT_SIZE, 1), 4,
+                                                data=colormap.lookup_table().tobytes())
+            keep(self.colormap_texture)
             self._arrays = VertexArrays(ctx)
             keep(self._arrays)
         except BaseException:
@@ -157,9 +156,9 @@ class Renderer(context.GPUObjects):
             prog["u_color"] = tuple(color)
         else:
             content.append((field.buffer, "f", "in_value"))
-            prog["u_value_range"] = field.value_range
+            prog["u_value_scale"] = field.value_scale
             prog["u_colormap"] = 0
-            self._lut.use(0)
+            self.colormap_texture.use(0)
         vao = self._arrays.get(prog, content, surface.index_buffer)
         vao.render(ctx.TRIANGLES, vertices=3 * surface.n_faces)
         if cage is not None:

@@ -15,7 +15,7 @@ from precompute import io
 from precompute.deform import deform as cpu_deform
 
 from . import colormap, context
-from .camera import frame
+from .camera import frame, framed_points, resolve_up, view_for
 from .deformer import Deformer
 from .marks import Marks, edge_index_buffer
 from .navigate import KEY_ORBIT_RADIANS, KEY_PAN_PIXELS, Navigator
@@ -52,7 +52,8 @@ class Stage3D(context.GPUObjects):
     options : viewer.app.Options
     size : (width, height) framebuffer pixels
     scale : float, framebuffer pixels per window unit
-    camera : viewer.camera.Camera, optional; default: framed on the model and rest cage
+    camera : viewer.camera.Camera, optional; default: framed on what is drawn
+        (``options.frame``: the model and the cage), ``options.up`` up
     """
 
     dim = 3
@@ -69,8 +70,11 @@ class Stage3D(context.GPUObjects):
         self.ctx, self.scene, self.editor, self.options = ctx, scene, editor, options
         self.size = (int(size[0]), int(size[1]))
         self.scale = float(scale)
-        shown = np.vstack([scene.points, scene.rest])
-        self.navigator = Navigator(camera or frame(shown, self.aspect), shown)
+        shown = framed_points(options.frame, scene.points,
+                              cpu_deform(scene.weights[editor.method], editor.cage),
+                              scene.rest, editor.cage)
+        up = resolve_up(options.up, scene.points)
+        self.navigator = Navigator(camera or frame(shown, self.aspect, **view_for(up)), shown)
         self._field_key = self._field = None
         self._depth_cache = None
         self._shows = 0
@@ -174,6 +178,15 @@ class Stage3D(context.GPUObjects):
         self.marks.points(matrices, self.cage_overlay.vertex_buffer, indices, color,
                           size * self.scale, depth_test)
 
+    def legend(self, method):
+        """(title, value scale, colormap texture) of the colour bar, or None when the
+        model is not coloured by a vertex's weights."""
+        field = self._influence_field(method) if self.editor.view.influence else None
+        if field is None:
+            return None
+        return (f"weight of cage vertex {self.editor.active} ({self.scene.labels[method]})",
+                field.value_scale, self.renderer.colormap_texture)
+
     def _influence_field(self, method):
         active = self.editor.active
         if active is None:
@@ -238,8 +251,9 @@ class Stage3D(context.GPUObjects):
             self.navigator.turn(-dx * KEY_ORBIT_RADIANS, dy * KEY_ORBIT_RADIANS)
 
     def frame_all(self, cage, method):
-        """Fit the deformed model and the cage into the view."""
-        points = np.vstack([self.deformers[method].positions(), cage])
+        """Fit the deformed model and, when shown, the cage into the view."""
+        points = framed_points("deformed", None, self.deformers[method].positions(),
+                               cage=cage if self.editor.view.show_cage else None)
         self.navigator.frame_all(points, self.aspect)
 
     home = frame_all
