@@ -38,6 +38,29 @@ def sparsify(dense, k):
     return index.astype(np.int32), value
 
 
+def bind_memory_estimate(n, m, f=0, itemsize=4, sparse=None):
+    """Peak bytes of ``bind``: the float64 coordinates, their stored copy, the quality
+    report's float64 copy of the vertex weights, and for ``sparse`` the selection's index
+    and magnitude arrays (Python integers: exact for any size).
+
+    Parameters
+    ----------
+    n, m, f : points, cage vertices, cage faces with face weights (Green; else 0)
+    itemsize : bytes of the stored dtype
+    sparse : int or None, K
+    """
+    exact = 8 * n * (m + f)
+    stored = itemsize * n * ((m if not sparse else min(m, sparse)) + f)
+    select = 16 * n * m if sparse else 0
+    return exact + stored + 8 * n * m + select
+
+
+def weights_file_size(n, m, f, dim, itemsize, sparse=None, model_faces=0):
+    """Bytes of the weights file ``bind`` gives (arrays only; meta is small)."""
+    vertex = n * min(m, sparse) * (4 + itemsize) if sparse else n * m * itemsize
+    return vertex + n * f * itemsize + 8 * n * dim + 12 * model_faces + 8 * m * dim + 12 * f
+
+
 def inside_mask(points, cage_vertices, cage_faces):
     """(N,) bool: generalized winding number > 0.5 (either polygon orientation in 2D)."""
     from . import winding
@@ -124,9 +147,9 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
                     face_weights=fw)
     stored = Weights(method, points, cage.vertices, faces,
                      face_weights=None if fw is None else fw.astype(dtype))
-    if sparse:
+    if sparse is not None:
         if sparse < 1:
-            raise InputError(f"--sparse {sparse}: K must be at least 1")
+            raise InputError(f"sparse K={sparse}: keep at least 1 weight per point")
         index, value = sparsify(vw, int(sparse))
         stored.vertex_index, stored.vertex_value = index, value.astype(dtype)
     else:

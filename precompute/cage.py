@@ -457,7 +457,7 @@ def check_cage(vertices, faces, model_points=None, max_pairs=5, clearance=True, 
         i, j = pairs[0]
         problems.append(f"{len(pairs)} pair(s) of faces intersect (first: faces {i} and {j}); "
                         "move the vertices so that no faces cross, or build a cage with "
-                        "`precompute cage`")
+                        "`cage-precompute cage`")
     if closed_oriented and volume < 0:
         warnings.append("the normals point inwards; `weights` reverses the faces, or reverse "
                         "them in the file")
@@ -497,7 +497,7 @@ def check_cage(vertices, faces, model_points=None, max_pairs=5, clearance=True, 
         if len(outside):
             problems.append(f"{len(outside)} of {len(points)} model vertices lie outside the "
                             f"cage (first: vertex {outside[0]}); enlarge the cage to enclose "
-                            "the model, or build one with `precompute cage MODEL`")
+                            "the model, or build one with `cage-precompute cage MODEL`")
     report["problems"] = problems
     report["warnings"] = warnings
     return report
@@ -539,30 +539,85 @@ def polygon_signed_area(polygon):
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
+MAX_POLYGON_PAIRS = 64  # crossing pairs kept for a report; the first is always among them
+
+
+@njit(cache=True)
+def _orient_sign(ax, ay, bx, by, cx, cy):
+    d = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return (d > 0) - (d < 0)
+
+
+@njit(cache=True)
+def _edges_meet(p, q, i, j):
+    d1 = _orient_sign(p[i, 0], p[i, 1], q[i, 0], q[i, 1], p[j, 0], p[j, 1])
+    d2 = _orient_sign(p[i, 0], p[i, 1], q[i, 0], q[i, 1], q[j, 0], q[j, 1])
+    d3 = _orient_sign(p[j, 0], p[j, 1], q[j, 0], q[j, 1], p[i, 0], p[i, 1])
+    d4 = _orient_sign(p[j, 0], p[j, 1], q[j, 0], q[j, 1], q[i, 0], q[i, 1])
+    if d1 * d2 > 0 or d3 * d4 > 0:
+        return False
+    if d1 == 0 and d2 == 0:
+        # collinear: they meet only where their extents overlap on both axes
+        for a in range(2):
+            lo_i, hi_i = min(p[i, a], q[i, a]), max(p[i, a], q[i, a])
+            lo_j, hi_j = min(p[j, a], q[j, a]), max(p[j, a], q[j, a])
+            if lo_i > hi_j or lo_j > hi_i:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _sweep_crossings(p, q, order, xmin, xmax, ymin, ymax, keep):
+    """Crossing pairs by a sweep over edges sorted by their left end: each edge is tested
+    only against the edges that start before it ends. O(m log m + candidates) time and
+    O(m) memory. Returns (pairs (k, 2), count, the lexicographically first pair)."""
+    m = p.shape[0]
+    out = np.empty((keep, 2), np.int64)
+    count = 0
+    first_i, first_j = m, m
+    for a in range(m):
+        i = order[a]
+        for b in range(a + 1, m):
+            j = order[b]
+            if xmin[j] > xmax[i]:
+                break
+            if ymin[j] > ymax[i] or ymin[i] > ymax[j]:
+                continue
+            lo, hi = min(i, j), max(i, j)
+            if hi - lo == 1 or (lo == 0 and hi == m - 1):
+                continue  # neighbours share a vertex
+            if _edges_meet(p, q, lo, hi):
+                if count < keep:
+                    out[count, 0], out[count, 1] = lo, hi
+                count += 1
+                if lo < first_i or (lo == first_i and hi < first_j):
+                    first_i, first_j = lo, hi
+    return out[:min(count, keep)], count, first_i, first_j
+
+
 def polygon_self_intersections(polygon):
-    """Pairs (i, j) of non-adjacent polygon edges that cross or touch."""
-    p = polygon
-    q = np.roll(polygon, -1, axis=0)
-    m = len(p)
-    i, j = np.triu_indices(m, k=1)
-    keep = (j - i != 1) & ~((i == 0) & (j == m - 1))
-    i, j = i[keep], j[keep]
+    """Pairs (i, j), i < j, of non-adjacent polygon edges that cross or touch, sorted; at
+    most ``MAX_POLYGON_PAIRS`` of them, always including the first (smallest i, then j).
 
-    def orient(a, b, c):
-        return np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-                       - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    Parameters
+    ----------
+    polygon : (m, 2) float64
 
-    d1, d2 = orient(p[i], q[i], p[j]), orient(p[i], q[i], q[j])
-    d3, d4 = orient(p[j], q[j], p[i]), orient(p[j], q[j], q[i])
-    hit = (d1 * d2 <= 0) & (d3 * d4 <= 0)
-    # collinear but disjoint segments satisfy the sign test; confirm they overlap
-    collinear = (d1 == 0) & (d2 == 0)
-    if collinear.any():
-        lo_i, hi_i = np.minimum(p[i], q[i]), np.maximum(p[i], q[i])
-        lo_j, hi_j = np.minimum(p[j], q[j]), np.maximum(p[j], q[j])
-        overlap = np.all((lo_i <= hi_j) & (lo_j <= hi_i), axis=1)
-        hit &= ~collinear | overlap
-    return list(zip(i[hit].tolist(), j[hit].tolist()))
+    Returns
+    -------
+    list of (int, int)
+    """
+    p = np.ascontiguousarray(polygon, dtype=np.float64)
+    q = np.roll(p, -1, axis=0)
+    xmin, xmax = np.minimum(p[:, 0], q[:, 0]), np.maximum(p[:, 0], q[:, 0])
+    ymin, ymax = np.minimum(p[:, 1], q[:, 1]), np.maximum(p[:, 1], q[:, 1])
+    order = np.argsort(xmin, kind="stable")
+    pairs, count, fi, fj = _sweep_crossings(p, q, order, xmin, xmax, ymin, ymax,
+                                            MAX_POLYGON_PAIRS)
+    found = {(int(a), int(b)) for a, b in pairs}
+    if count:
+        found.add((int(fi), int(fj)))
+    return sorted(found)
 
 
 def validate_polygon(polygon, path):

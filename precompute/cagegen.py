@@ -15,6 +15,7 @@ cage is checked before it is returned: closed, manifold, outward, free of
 self-intersections, every model vertex inside at the wanted clearance where the shape lets
 the surface move that far, and never closer than a quarter of it.
 """
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,6 +156,38 @@ def sample_surface(vertices, faces, spacing):
         group = tri[steps == n]
         samples.append(np.einsum("bk,fkd->fbd", bary, group).reshape(-1, 3))
     return np.concatenate(samples)
+
+
+# peak bytes per node of the voxel hull's grid (measured: the node positions, distance
+# transform indices, field and flood fill, with the cage work that follows)
+HULL_NODE_BYTES = 400
+# peak bytes per face of a box cage, its check included (measured)
+BOX_FACE_BYTES = 1200
+
+
+def hull_memory_estimate(vertices, resolution, offset):
+    """Peak bytes of a voxel or inflate cage build: the hull grid's nodes at ``resolution``
+    cells along the longest side, padded by the clearance (Python integers, so any
+    resolution gives a number, never an overflow).
+
+    Parameters
+    ----------
+    vertices : (N, 3) float64
+    resolution : int
+    offset : float, fraction of the bounding-box diagonal
+    """
+    extent = np.ptp(vertices, axis=0).astype(float)
+    spacing = float(extent.max()) / resolution
+    pad = offset * _diagonal(vertices) + 3 * spacing
+    nodes = math.prod(math.ceil((float(e) + 2 * pad) / spacing) + 1 for e in extent)
+    return HULL_NODE_BYTES * nodes
+
+
+def box_memory_estimate(vertices, subdiv):
+    """Peak bytes of a box cage with ``subdiv`` cells along the longest side."""
+    extent = np.ptp(vertices, axis=0).astype(float)
+    a, b, c = (max(1, round(subdiv * float(e) / float(extent.max()))) for e in extent)
+    return BOX_FACE_BYTES * 4 * (a * b + b * c + c * a)
 
 
 def hull_field(vertices, faces, resolution, radius):
@@ -746,7 +779,7 @@ def make_cage(kind, vertices, faces, *, margin=DEFAULT_MARGIN, subdiv=1,
     GeneratedCage
     """
     if kind == "box":
-        if margin <= 0:
+        if not margin > 0:
             raise InputError(f"--margin {margin}: must be positive")
         if subdiv < 1:
             raise InputError(f"--subdiv {subdiv}: must be at least 1")
@@ -755,7 +788,7 @@ def make_cage(kind, vertices, faces, *, margin=DEFAULT_MARGIN, subdiv=1,
                                                "segments": segments.tolist()})
     if target_faces < 4:
         raise InputError(f"--faces {target_faces}: a closed cage has at least 4 faces")
-    if offset <= 0:
+    if not offset > 0:
         raise InputError(f"--offset {offset}: must be positive")
     if resolution < 8:
         raise InputError(f"--resolution {resolution}: use at least 8")

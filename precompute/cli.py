@@ -12,6 +12,7 @@ are the vertices of a regular grid over the image (``--grid`` cells on the longe
 """
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -21,6 +22,9 @@ import numpy as np
 from . import __version__
 from .errors import InputError
 
+MAX_POLYGON_VERTICES = 100_000
+MAX_PADDING = 10.0  # cage --margin and --offset, in bounding-box diagonals
+
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
   cage-precompute info W.npz
@@ -28,8 +32,25 @@ EPILOG = """examples:
 """
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with the toolkit's one-line errors: ``error: ...`` and exit 2."""
+
+    def error(self, message):
+        print(f"error: {message}; see `{self.prog} --help`", file=sys.stderr)
+        sys.exit(2)
+
+
+def parse(parser, argv):
+    """``parser.parse_args(argv)``, or the exit code of ``--help``, ``--version`` or a usage
+    error (so an in-process caller gets a code, not SystemExit)."""
+    try:
+        return parser.parse_args(argv), None
+    except SystemExit as done:
+        return None, done.code if isinstance(done.code, int) else 2
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="cage-precompute", description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"cagedeform {__version__}")
@@ -148,8 +169,10 @@ def build_parser():
 
 def main(argv=None):
     """Run the command line; return the exit code (0 success, 2 bad input)."""
-    args = build_parser().parse_args(argv)
-    return run_command(args, "use --sparse K, a smaller --grid, or fewer points")
+    args, code = parse(build_parser(), argv)
+    if args is None:
+        return code
+    return run_command(args, "use a coarser model or --grid, or a cage with fewer vertices")
 
 
 def run_command(args, memory_advice, failures=()):
@@ -165,8 +188,21 @@ def run_command(args, memory_advice, failures=()):
     -------
     int: 0 success, 2 bad input or out of memory, 1 one of ``failures``, 130 interrupted
     """
+    from .outfile import remove_temporaries_on_signals
+
     try:
-        return args.run(args) or 0
+        remove_temporaries_on_signals()
+    except ValueError:  # not the main thread: signals stay as they are
+        pass
+    try:
+        code = args.run(args) or 0
+        sys.stdout.flush()  # a closed pipe (`info | head`) shows here, inside the try
+        return code
+    except BrokenPipeError:
+        # the reader stopped reading; later writes and the exit flush go nowhere
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -176,6 +212,11 @@ def run_command(args, memory_advice, failures=()):
     except failures as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
+    except OSError as err:  # a file that exists but cannot be read or written
+        name = err.filename if err.filename is not None else "input/output"
+        print(f"error: {name}: {err.strerror or err}; check the file and its permissions",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted; nothing was written", file=sys.stderr)
         return 130
@@ -197,14 +238,20 @@ def load_points(model_path, grid):
     meta : dict to store in the weights file
     """
     from . import grid2d, io
+    from .memory import require
 
     path = Path(model_path)
     if io.is_image_path(path):
         image = io.load_image(path)
         height, width = image.shape[:2]
-        cells = grid or grid2d.DEFAULT_CELLS
+        cells = grid2d.DEFAULT_CELLS if grid is None else grid
         if cells < 1:
             raise InputError(f"--grid {cells}: need at least 1 cell")
+        rows, cols = grid2d.grid_shape(width, height, cells)
+        # points, triangles and the grid's meshes (Python integers: no overflow)
+        require(rows * cols * grid2d.VERTEX_BYTES, path,
+                f"a {cols - 1} x {rows - 1} cell grid (--grid {cells})",
+                f"use a smaller --grid (the default is {grid2d.DEFAULT_CELLS})")
         points, shape = grid2d.grid_points(width, height, cells)
         return points, grid2d.grid_triangles(shape), {
             "image": str(path.resolve()), "image_size": [width, height],
@@ -215,7 +262,9 @@ def load_points(model_path, grid):
 
 def cmd_weights(args):
     from . import io
-    from .bind import bind, inside_mask
+    from .bind import bind, bind_memory_estimate, inside_mask, weights_file_size
+    from .memory import require
+    from .outfile import check_output
     from .progress import make_bar
     from .quality import format_report
 
@@ -229,6 +278,12 @@ def cmd_weights(args):
     out = Path(args.output)
     if out.suffix != ".npz":
         raise InputError(f"{out}: the weights file must end in .npz")
+    if args.grid is not None and args.grid < 1:
+        raise InputError(f"--grid {args.grid}: give a positive number of cells")
+    if args.sparse is not None and args.sparse < 1:
+        raise InputError(f"--sparse {args.sparse}: keep at least 1 weight per point "
+                         "(leave --sparse out for dense weights)")
+    check_output(out)
     t0 = time.perf_counter()
     points, faces, meta = load_points(args.model, args.grid if _is_2d(args.model) else None)
     cage = io.load_cage(args.cage)
@@ -237,6 +292,14 @@ def cmd_weights(args):
         want = "a polygon .txt file" if points.shape[1] == 2 else "a closed triangle mesh"
         raise InputError(f"{args.cage}: the model {args.model} is {kind}, so the cage must be "
                          f"{want}")
+    itemsize = np.dtype(args.dtype).itemsize
+    n, m = len(points), len(cage.vertices)
+    f = len(cage.cage_faces) if args.method == "green" else 0
+    require(bind_memory_estimate(n, m, f, itemsize, args.sparse), args.model,
+            f"binding {n} points to {m} cage vertices ({args.method}, dense float64 while "
+            "computing)", "use a coarser model or --grid, or a cage with fewer vertices")
+    check_output(out, weights_file_size(n, m, f, points.shape[1], itemsize, args.sparse,
+                                        len(faces) if points.shape[1] == 3 else 0))
     for note in cage.notes:
         _say(args, f"note: {note}")
     t_inside = time.perf_counter()
@@ -260,6 +323,7 @@ def cmd_weights(args):
             bar.close()
     if w.dim == 3:
         w.model_faces = faces.astype(np.int32)
+    _refuse_non_finite(w, args.cage)
     w.meta["timings"]["inside_test_s"] = inside_s
     w.meta["timings"]["total_s"] = time.perf_counter() - t0
     io.save_weights(out, w)
@@ -333,11 +397,12 @@ def cmd_info(args):
 def cmd_deform(args):
     from . import io
     from .deform import deform
+    from .outfile import check_output
 
+    out = check_output(args.output)
     w = io.load_weights(args.weights)
     raw_to_welded = np.asarray(w.meta.get("cage_raw_to_welded", np.arange(w.n_cage)))
     cage = io.load_deformed_cage(args.cage, w.cage_vertices, raw_to_welded)
-    out = Path(args.output)
     if w.dim == 2:
         from .warp import warp_image
 
@@ -355,9 +420,35 @@ def cmd_deform(args):
             io.check_points_match(w, vertices, args.weights, args.model)
         if faces is None:
             raise InputError(f"{args.weights}: holds no model faces; pass --model MODEL")
-        io.save_mesh(out, deform(w, cage), faces)
+        if out.suffix.lower() not in {".obj", ".ply", ".off", ".stl"}:
+            raise InputError(f"{out}: a 3D deformation is written as a mesh (.obj, .ply, .off "
+                             "or .stl)")
+        moved = deform(w, cage)
+        if not np.isfinite(moved).all():
+            raise InputError(f"{args.cage}: the deformed positions overflow (the cage reaches "
+                             f"{np.abs(cage).max():.3g}); scale the deformed cage down")
+        io.save_mesh(out, moved, faces)
     _say(args, f"wrote {out}")
     return 0
+
+
+def _finite(flag, *values):
+    """Refuse NaN or infinite values of a float option (None: not given)."""
+    for value in values:
+        if value is not None and not np.isfinite(value):
+            raise InputError(f"{flag} {value}: give a finite number")
+
+
+def _refuse_non_finite(w, cage_path):
+    """A bind that produced NaN or infinite weights (a degenerate cage computed with
+    --force) is the cage's fault, not the output file's."""
+    for key in ("vertex_weights", "vertex_value", "face_weights"):
+        value = getattr(w, key)
+        if value is not None and not np.isfinite(value).all():
+            rows = int((~np.isfinite(value)).any(axis=1).sum())
+            raise InputError(f"{cage_path}: the coordinates of {rows} points came out NaN or "
+                             "infinite; the cage is degenerate near them (see "
+                             f"`cage-precompute check-cage {cage_path}`); fix the cage")
 
 
 def _refuse_polygon_outside(cage, cage_path, image_size):
@@ -370,12 +461,24 @@ def _refuse_polygon_outside(cage, cage_path, image_size):
 
 
 def cmd_polygon(args):
+    from . import io
     from .io import save_polygon
+    from .outfile import check_output
     from .polygon import circle_polygon, rect_polygon
 
     out = Path(args.output)
     if out.suffix.lower() != ".txt":
         raise InputError(f"{out}: a polygon file must end in .txt")
+    flag, values = ("--circle", args.circle) if args.circle else ("--rect", args.rect)
+    _finite(flag, *values)
+    if sum(abs(v) for v in values) > io.MAX_COORDINATE:
+        raise InputError(f"{flag} {' '.join(f'{v:g}' for v in values)}: the polygon would "
+                         f"reach past {io.MAX_COORDINATE:.0e}; give smaller numbers")
+    count = args.count if args.count is not None else (16 if args.circle else 8)
+    if count > MAX_POLYGON_VERTICES:
+        raise InputError(f"--count {count}: give at most {MAX_POLYGON_VERTICES} vertices (every "
+                         "grid point gets one weight per vertex)")
+    check_output(out, count * 48)
     if args.circle:
         polygon = circle_polygon(*args.circle, 16 if args.count is None else args.count)
     else:
@@ -399,7 +502,7 @@ def _refuse_unusable_cage(points, cage, inside, args):
             print(f"warning: {args.cage}: {problem}; going on (--force)", file=sys.stderr)
         return
     more = f" (and {len(problems) - 1} more problem(s))" if len(problems) > 1 else ""
-    raise InputError(f"{args.cage}: not a usable cage: {problems[0]}{more}; see `precompute "
+    raise InputError(f"{args.cage}: not a usable cage: {problems[0]}{more}; see `cage-precompute "
                      f"check-cage {args.cage} --model {args.model}`, or pass --force")
 
 
@@ -407,7 +510,9 @@ def cmd_cage(args):
     from . import io
     from .cage import check_cage
     from .cagegen import (DEFAULT_FACES, DEFAULT_MARGIN, DEFAULT_OFFSET, DEFAULT_RESOLUTION,
-                          make_cage)
+                          box_memory_estimate, hull_memory_estimate, make_cage)
+    from .memory import require
+    from .outfile import check_output
 
     own = {"box": ("margin", "subdiv"), "inflate": ("faces", "offset", "resolution"),
            "voxel": ("faces", "offset", "resolution")}[args.kind]
@@ -418,15 +523,30 @@ def cmd_cage(args):
     out = Path(args.output)
     if out.suffix.lower() not in {".obj", ".ply", ".off", ".stl"}:
         raise InputError(f"{out}: write the cage as .obj, .ply, .off or .stl")
+    for flag, value in (("--margin", args.margin), ("--offset", args.offset)):
+        _finite(flag, value)
+        if value is not None and value > MAX_PADDING:
+            raise InputError(f"{flag} {value}: give at most {MAX_PADDING} (a fraction of the "
+                             "model's bounding-box diagonal)")
+    check_output(out)
     vertices, faces = io.load_mesh(args.model)
+    io.check_extent(vertices, args.model)
+    resolution = DEFAULT_RESOLUTION if args.resolution is None else args.resolution
+    offset = DEFAULT_OFFSET if args.offset is None else args.offset
+    subdiv = 1 if args.subdiv is None else args.subdiv
+    if args.kind == "box" and subdiv >= 1:
+        require(box_memory_estimate(vertices, subdiv), args.model,
+                f"a box cage with --subdiv {subdiv}", "use a smaller --subdiv")
+    elif args.kind != "box" and resolution >= 8 and offset > 0:
+        require(hull_memory_estimate(vertices, resolution, offset), args.model,
+                f"a voxel hull at --resolution {resolution}",
+                f"use a smaller --resolution (the default is {DEFAULT_RESOLUTION})")
     t0 = time.perf_counter()
     target = DEFAULT_FACES if args.faces is None else args.faces
     cage = make_cage(
         args.kind, vertices, faces,
         margin=DEFAULT_MARGIN if args.margin is None else args.margin,
-        subdiv=1 if args.subdiv is None else args.subdiv, target_faces=target,
-        offset=DEFAULT_OFFSET if args.offset is None else args.offset,
-        resolution=DEFAULT_RESOLUTION if args.resolution is None else args.resolution)
+        subdiv=subdiv, target_faces=target, offset=offset, resolution=resolution)
     elapsed = time.perf_counter() - t0
     report = check_cage(cage.vertices, cage.faces, vertices)
     if report["problems"]:
@@ -472,6 +592,7 @@ def cmd_check_cage(args):
         raw_vertices, raw_faces = io.load_mesh(path)
         if len(raw_faces) == 0:
             raise InputError(f"{path}: has no faces; a cage must be a closed triangle mesh")
+        io.check_extent(raw_vertices, path)
         vertices, faces, _ = io.weld(raw_vertices, raw_faces)
         points = io.load_mesh(args.model)[0] if args.model else None
         report = check_cage(vertices, faces, points)

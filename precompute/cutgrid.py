@@ -11,6 +11,8 @@ disagree (a crossing missed, e.g. at a hole in the cage) is tested by itself.
 
 Coordinates here are grid coordinates: node (i, j, k) sits at integer position (i, j, k).
 """
+import math
+
 import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
@@ -146,12 +148,17 @@ class Grid:
         extent = hi - lo
         self.h = float(extent.max()) / grid
         self.dim = lo.size
-        cells = np.ceil(extent / self.h - 1e-9).astype(np.int64)
-        self.shape = tuple(int(c) + 1 + 2 * MARGIN for c in cells)
+        # Python integers: a huge ``grid`` gives a huge shape (refused by the memory
+        # estimate), never an overflowed one
+        cells = [math.ceil(float(e) / self.h - 1e-9) for e in extent]
+        self.shape = tuple(c + 1 + 2 * MARGIN for c in cells)
         self.origin = lo - MARGIN * self.h
-        self.n = int(np.prod(self.shape))
-        self.strides = np.array([int(np.prod(self.shape[k + 1:])) for k in range(self.dim)],
-                                np.int64)
+        self.n = math.prod(self.shape)
+
+    @property
+    def strides(self):
+        """(dim,) int64 flat-index steps along each axis."""
+        return np.array([math.prod(self.shape[k + 1:]) for k in range(self.dim)], np.int64)
 
     def to_grid(self, x):
         return (np.asarray(x, np.float64) - self.origin) / self.h

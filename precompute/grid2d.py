@@ -8,6 +8,9 @@ import math
 import numpy as np
 
 DEFAULT_CELLS = 128
+# peak bytes per grid vertex while the grid is built: the meshgrid pair, the points and
+# two triangles' int64 corners
+VERTEX_BYTES = 120
 
 
 def grid_shape(width, height, cells):

@@ -37,7 +37,7 @@ Discretisation
   continuous across the cage and reproduce linear functions, but outside they are an
   extension (possibly negative), not harmonic coordinates.
 """
-import os
+import math
 import time
 
 import numba
@@ -45,7 +45,7 @@ import numpy as np
 import scipy.ndimage as ndi
 import scipy.sparse as sp
 
-from precompute import winding
+from precompute import memory, winding
 from precompute.cutgrid import MARGIN, Grid, classify, find_cuts, neighbours
 from precompute.errors import InputError
 from precompute.gridsolve import SOLVER_NAME, BlockAMG, solve_columns
@@ -357,25 +357,11 @@ def harmonic_memory_estimate(grid_shape, M, n_points=0, columns=None):
     -------
     int
     """
-    nodes = int(np.prod(grid_shape))
+    nodes = math.prod(int(s) for s in grid_shape)
     if columns is None:
         columns = min(M, MAX_BLOCK * numba.get_num_threads())
     return int(BASE_BYTES + NODE_BYTES * nodes + COLUMN_BYTES * nodes * columns
                + 8 * n_points * M + POINT_BYTES * n_points)
-
-
-def available_memory():
-    """Bytes this process may use: physical memory, or a smaller cgroup limit."""
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
-        try:
-            with open(path) as fh:
-                text = fh.read().strip()
-        except OSError:
-            continue
-        if text.isdigit():
-            total = min(total, int(text))
-    return total
 
 
 def _plan_columns(shape, m, n_points, limit, threads):
@@ -407,11 +393,11 @@ def _refuse(grid_cells, grid, m, n_points, limit, lo, hi):
         if harmonic_memory_estimate(Grid(lo, hi, fits).shape, m, n_points,
                                     min(m, MIN_COLUMNS)) <= limit:
             break
-    gib = 2.0 ** 30
     return InputError(
         f"--grid {grid_cells}: a harmonic solve on a {'x'.join(map(str, grid.shape))} grid "
-        f"with {m} cage vertices and {n_points} points needs about {need / gib:.1f} GiB but "
-        f"{limit / gib:.1f} GiB is available; use --grid {fits} or less")
+        f"with {m} cage vertices and {n_points} points needs about "
+        f"{memory.size_text(need)} but {memory.size_text(limit)} is available; use --grid "
+        f"{fits} or less")
 
 
 # --------------------------------------------------------------------------------- solve
@@ -438,7 +424,7 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit):
     n_pts = points.shape[0]
     lo, hi = Q_world.min(axis=0), Q_world.max(axis=0)
     grid = Grid(lo, hi, grid_cells)
-    limit = available_memory() if memory_limit is None else int(memory_limit)
+    limit = memory.available_memory() if memory_limit is None else int(memory_limit)
     plan = _plan_columns(grid.shape, m, n_pts, limit, numba.get_num_threads())
     if plan is None:
         raise _refuse(grid_cells, grid, m, n_pts, limit, lo, hi)

@@ -17,6 +17,14 @@ from .errors import InputError
 FORMAT = "cagedeform-weights"
 VERSION = 1
 METHODS = ("mvc", "harmonic", "green")
+# Coordinates are refused beyond this magnitude: squares and products of four coordinates
+# (the kernels' cross products and squared norms) stay far from float64 overflow, and
+# below MIN_EXTENT far from underflow.
+MAX_COORDINATE = 1e50
+MIN_EXTENT = 1e-50
+# Pillow's own decompression-bomb limit (2 x its warning threshold), stated here so the
+# message can name it
+MAX_IMAGE_PIXELS = 178_956_970
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif", ".webp"}
 MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}
 
@@ -28,6 +36,9 @@ MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}
 def load_mesh(path):
     """Load a triangle mesh keeping the file's vertices exactly.
 
+    OBJ, OFF and PLY are read by ``precompute.meshfiles`` (every vertex of the file in file
+    order, header counts honoured); other formats by trimesh with ``process=False``.
+
     Parameters
     ----------
     path : str or Path
@@ -35,27 +46,52 @@ def load_mesh(path):
     Returns
     -------
     vertices : (N, 3) float64
-    faces : (F, 3) int64
-        Quads and polygons are fan-triangulated by trimesh's loader.
+    faces : (F, 3) int64, polygons fan-triangulated; (0, 3) for a file without faces
     """
-    import trimesh
+    from .meshfiles import read_mesh
 
     path = Path(path)
     _check_file(path, MESH_SUFFIXES, "a mesh (OBJ, OFF, PLY, STL)")
-    try:
-        mesh = trimesh.load(path, process=False, force="mesh")
-    except Exception as exc:  # trimesh raises many types for a malformed file
-        raise InputError(f"{path}: cannot be read as a mesh ({_short(exc)})") from None
-    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
-    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+    vertices, faces = read_mesh(path)
     if len(vertices) == 0:
         raise InputError(f"{path}: holds no vertices; give a mesh file with vertices and faces")
-    if not np.isfinite(vertices).all():
-        bad = int(np.flatnonzero(~np.isfinite(vertices).all(axis=1))[0])
-        raise InputError(f"{path}: vertex {bad} has a NaN or infinite coordinate; fix the file")
-    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
-        raise InputError(f"{path}: a face refers to a vertex that does not exist")
-    return vertices, faces.reshape(-1, 3)
+    check_coordinates(vertices, path)
+    return vertices, faces
+
+
+def check_coordinates(points, source):
+    """Refuse NaN, infinite or out-of-range coordinates (see ``MAX_COORDINATE``).
+
+    Parameters
+    ----------
+    points : (N, dim) float64
+    source : what the message names
+    """
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise InputError(f"{source}: vertex {bad} has a NaN or infinite coordinate; fix the file")
+    big = np.abs(points).max(axis=1) > MAX_COORDINATE if len(points) else finite[:0]
+    if big.any():
+        bad = int(np.flatnonzero(big)[0])
+        raise InputError(f"{source}: vertex {bad} has a coordinate of magnitude "
+                         f"{np.abs(points[bad]).max():.3g}, over the {MAX_COORDINATE:.0e} that "
+                         "the coordinates handle exactly; scale the model down")
+
+
+def check_extent(points, source):
+    """Refuse a point set too small to compute with (``MIN_EXTENT``) or flat to rounding.
+
+    Parameters
+    ----------
+    points : (N, dim) float64, finite and within ``MAX_COORDINATE``
+    source : what the message names
+    """
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    scale = float(np.abs(points).max()) if len(points) else 0.0
+    if extent < MIN_EXTENT or extent < 1e-12 * scale:
+        raise InputError(f"{source}: its vertices span only {extent:.3g} (coordinates up to "
+                         f"{scale:.3g}); scale it up or move it nearer the origin")
 
 
 @dataclass
@@ -137,11 +173,13 @@ def load_cage(path, model_points=None):
     path = Path(path)
     if path.suffix.lower() == ".txt":
         polygon = load_polygon(path)
+        check_extent(polygon, path)
         validate_polygon(polygon, path)
         return Cage(polygon, None, np.arange(len(polygon)), [])
     raw_vertices, raw_faces = load_mesh(path)
     if len(raw_faces) == 0:
         raise InputError(f"{path}: has no faces; a cage must be a closed triangle mesh")
+    check_extent(raw_vertices, path)
     vertices, faces, raw_to_welded = weld(raw_vertices, raw_faces)
     notes = []
     if len(vertices) < len(raw_vertices):
@@ -192,6 +230,10 @@ def load_deformed_cage_array(vertices, rest_vertices, raw_to_welded, source):
     if len(vertices) == m:
         return vertices
     if len(vertices) == raw:
+        if raw and (raw_to_welded.min() < 0 or raw_to_welded.max() >= m
+                    or len(np.unique(raw_to_welded)) != m):
+            raise InputError(f"{source}: the weights' map from the cage file's {raw} vertices "
+                             f"to its {m} welded ones is broken; recompute the weights")
         welded = np.empty((m, dim))
         welded[raw_to_welded] = vertices
         return welded
@@ -202,20 +244,12 @@ def load_deformed_cage_array(vertices, rest_vertices, raw_to_welded, source):
 
 
 def save_mesh(path, vertices, faces):
-    """Write a mesh atomically (format from the suffix: .obj, .ply, .off, .stl)."""
-    import trimesh
+    """Write a mesh atomically (format from the suffix: .obj, .ply, .off, .stl), float64
+    coordinates kept exactly in OBJ, OFF and PLY."""
+    from .meshfiles import write_mesh
 
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in {".obj", ".ply", ".off", ".stl"}:
-        raise InputError(f"{path}: unknown mesh format; use .obj, .ply, .off or .stl")
-    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
-    data = trimesh.exchange.export.export_mesh(mesh, None, file_type=suffix[1:])
-    if suffix == ".obj" and isinstance(data, str):
-        # trimesh's OBJ writer rounds to 8 significant digits by default; keep them all
-        data = trimesh.exchange.obj.export_obj(mesh, digits=17, include_normals=False,
-                                               include_texture=False, include_color=False)
-    atomic_write(path, data.encode() if isinstance(data, str) else data)
+    atomic_write(path, write_mesh(path, vertices, faces))
 
 
 # ---------------------------------------------------------------------------------------
@@ -251,8 +285,7 @@ def load_polygon(path):
         raise InputError(f"{path}: every coordinate line must hold exactly two numbers `x y`")
     if count < 3:
         raise InputError(f"{path}: has {count} vertices; a polygon needs at least 3")
-    if not np.isfinite(polygon).all():
-        raise InputError(f"{path}: holds a NaN or infinite coordinate; fix the file")
+    check_coordinates(polygon, path)
     return polygon
 
 
@@ -269,10 +302,23 @@ def load_image(path):
 
     path = Path(path)
     _check_file(path, IMAGE_SUFFIXES, "an image (PNG, JPEG, ...)")
+    from .memory import require
+
     try:
         with Image.open(path) as img:
+            width, height = img.size
+            if width * height > MAX_IMAGE_PIXELS:
+                raise InputError(f"{path}: is {width} x {height} = {width * height / 1e6:.0f} "
+                                 f"Mpixels, over the {MAX_IMAGE_PIXELS / 1e6:.0f} Mpixels read "
+                                 "(a guard against decompression bombs); scale it down")
+            # the decoded image, its RGBA copy and the array
+            require(3 * 4 * width * height, path, f"a {width} x {height} image",
+                    "scale it down")
             return np.asarray(img.convert("RGBA"))
-    except (UnidentifiedImageError, OSError) as exc:
+    except InputError:
+        raise
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError, ValueError,
+            SyntaxError, EOFError) as exc:
         raise InputError(f"{path}: cannot be read as an image ({_short(exc)})") from None
 
 
@@ -284,7 +330,12 @@ def save_image(path, rgba):
 
     path = Path(path)
     buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba)).save(buf, format=_pil_format(path))
+    image = Image.fromarray(np.ascontiguousarray(rgba))
+    fmt = _pil_format(path)
+    if fmt == "JPEG" and image.mode != "RGB":
+        # JPEG has no alpha: transparent pixels become black, the colour they carry
+        image = image.convert("RGB")
+    image.save(buf, format=fmt)
     atomic_write(path, buf.getvalue())
 
 
@@ -374,40 +425,54 @@ def save_weights(path, w):
             arrays[key] = value
     if path.suffix != ".npz":
         raise InputError(f"{path}: weights files end in .npz")
-    _atomic(path, lambda fh: np.savez(fh, **arrays))
+    from .outfile import atomic_write as write_atomically
+
+    write_atomically(path, lambda fh: np.savez(fh, **arrays))
+
+
+SCHEMA_KEYS = ("format", "version", "method", "dim", "points", "cage_vertices", "cage_faces",
+               "meta", "vertex_weights", "vertex_index", "vertex_value", "face_weights",
+               "model_faces")
+RECOMPUTE = "recompute it with `cage-precompute weights`"
 
 
 def load_weights(path):
     """Read and validate a weights file.
 
+    Only the schema's keys are read, each bounded by its declared size; every scalar key,
+    array and the ``meta`` entries the toolkit uses are checked.
+
     Returns
     -------
     Weights
     """
+    from .npzfile import read_arrays
+
     path = Path(path)
-    _check_file(path, {".npz"}, "a weights file (.npz) written by `precompute weights`")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (ValueError, OSError, EOFError) as exc:
-        raise InputError(f"{path}: is not a readable .npz ({_short(exc)}); "
-                         "recompute it with `precompute weights`") from None
-    for key in ("format", "version", "method", "dim", "points", "cage_vertices", "cage_faces",
-                "meta"):
+    _check_file(path, {".npz"}, "a weights file (.npz) written by `cage-precompute weights`")
+    arrays = read_arrays(path, SCHEMA_KEYS, RECOMPUTE)
+    for key in SCHEMA_KEYS[:8]:
         if key not in arrays:
             raise InputError(f"{path}: lacks the key {key!r}; it is not a complete cagedeform "
-                             "weights file, recompute it with `precompute weights`")
-    if str(arrays["format"]) != FORMAT:
-        raise InputError(f"{path}: format is {str(arrays['format'])!r}, not {FORMAT!r}")
-    if int(arrays["version"]) != VERSION:
-        raise InputError(f"{path}: schema version {int(arrays['version'])}, this cagedeform "
-                         f"reads version {VERSION}; recompute it with `precompute weights`")
+                             f"weights file, {RECOMPUTE}")
+    fmt = _scalar(arrays, "format", "U", path)
+    if fmt != FORMAT:
+        raise InputError(f"{path}: format is {fmt[:40]!r}, not {FORMAT!r}")
+    version = _scalar(arrays, "version", "iu", path)
+    if version != VERSION:
+        raise InputError(f"{path}: schema version {version}, this cagedeform reads version "
+                         f"{VERSION}; {RECOMPUTE}")
+    method = _scalar(arrays, "method", "U", path)
+    dim = _scalar(arrays, "dim", "iu", path)
     try:
-        meta = json.loads(str(arrays["meta"]))
-    except json.JSONDecodeError:
-        raise InputError(f"{path}: 'meta' is not valid JSON; recompute the file") from None
+        meta = json.loads(_scalar(arrays, "meta", "U", path))
+    except (ValueError, RecursionError):
+        raise InputError(f"{path}: 'meta' is not valid JSON; {RECOMPUTE}") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: 'meta' is a JSON {type(meta).__name__}, not an object; "
+                         f"{RECOMPUTE}")
     w = Weights(
-        method=str(arrays["method"]),
+        method=method,
         points=arrays["points"],
         cage_vertices=arrays["cage_vertices"],
         cage_faces=arrays["cage_faces"],
@@ -418,11 +483,67 @@ def load_weights(path):
         model_faces=arrays.get("model_faces"),
         meta=meta,
     )
-    if w.points.ndim != 2 or int(arrays["dim"]) != w.points.shape[1]:
-        raise InputError(f"{path}: 'dim' is {int(arrays['dim'])} but 'points' has shape "
-                         f"{w.points.shape}")
+    if w.points.ndim != 2 or dim != w.points.shape[1]:
+        raise InputError(f"{path}: 'dim' is {dim} but 'points' has shape {w.points.shape}")
     validate_weights(w, path)
+    validate_meta(w, path)
     return w
+
+
+def _scalar(arrays, key, kinds, path):
+    """The value of a 0-d scalar key: a str for kind 'U', an int for 'iu'."""
+    arr = arrays[key]
+    if arr.ndim != 0 or arr.dtype.kind not in kinds:
+        want = "a string" if kinds == "U" else "an integer"
+        raise InputError(f"{path}: {key!r} is not {want} (shape {arr.shape}, dtype "
+                         f"{arr.dtype}); {RECOMPUTE}")
+    return str(arr) if kinds == "U" else int(arr)
+
+
+def _is_int(value, lo=0):
+    return isinstance(value, int) and not isinstance(value, bool) and value >= lo
+
+
+def validate_meta(w, path):
+    """Check the ``meta`` entries the toolkit reads; raise InputError.
+
+    ``cage_raw_to_welded`` must map every raw vertex to an existing cage vertex and reach
+    every cage vertex; the 2D entries (``image``, ``image_size``, ``grid_shape``) must have
+    their types and agree with the points; ``quality``, ``timings`` and ``parameters``
+    must be what ``info`` can print.
+    """
+    from .quality import format_report
+
+    meta, where = w.meta, f"{path}: meta"
+    if "cage_raw_to_welded" in meta:
+        raw = meta["cage_raw_to_welded"]
+        if (not isinstance(raw, list) or not all(_is_int(v) for v in raw) or len(raw) < w.n_cage
+                or (raw and max(raw) >= w.n_cage)
+                or len(set(raw)) != w.n_cage):
+            raise InputError(f"{where} 'cage_raw_to_welded' is not a map from the cage file's "
+                             f"vertices onto all {w.n_cage} cage vertices; {RECOMPUTE}")
+    if "image" in meta and not isinstance(meta["image"], str):
+        raise InputError(f"{where} 'image' is not a file name; {RECOMPUTE}")
+    for key in ("image_size", "grid_shape"):
+        value = meta.get(key)
+        if value is not None and (not isinstance(value, list) or len(value) != 2
+                                  or not all(_is_int(v, 1) for v in value)):
+            raise InputError(f"{where} {key!r} is not two positive integers; {RECOMPUTE}")
+    shape = meta.get("grid_shape")
+    if w.dim == 2 and shape is not None and shape[0] * shape[1] != w.n_points:
+        raise InputError(f"{where} 'grid_shape' {shape} does not hold the file's {w.n_points} "
+                         f"points; {RECOMPUTE}")
+    for key in ("parameters", "timings", "solver", "quality"):
+        if key in meta and not isinstance(meta[key], dict):
+            raise InputError(f"{where} {key!r} is not a JSON object; {RECOMPUTE}")
+    timings = meta.get("timings", {})
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in timings.values()):
+        raise InputError(f"{where} 'timings' holds a value that is not a number; {RECOMPUTE}")
+    if "quality" in meta:
+        try:
+            format_report(meta["quality"])
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError):
+            raise InputError(f"{where} 'quality' is not a quality report; {RECOMPUTE}") from None
 
 
 def validate_weights(w, path):
@@ -439,7 +560,7 @@ def validate_weights(w, path):
             want = "(" + ", ".join("*" if s == -1 else str(s) for s in shape) + ")"
             raise InputError(f"{where} {key!r} has shape {arr.shape}, expected {want}")
         if arr.dtype.kind == "f" and not np.isfinite(arr).all():
-            raise InputError(f"{where} {key!r} holds NaN or infinite values; recompute the file")
+            raise InputError(f"{where} {key!r} holds NaN or infinite values; recompute it with `cage-precompute weights`")
 
     if w.method not in METHODS:
         raise InputError(f"{where} method {w.method!r} is not one of {', '.join(METHODS)}")
@@ -464,6 +585,9 @@ def validate_weights(w, path):
             raise InputError(f"{where} lacks 'vertex_weights' (or the sparse pair "
                              "'vertex_index' + 'vertex_value')")
         need("vertex_index", w.vertex_index, (n, -1), "iu")
+        if w.vertex_index.shape[1] < 1:
+            raise InputError(f"{where} 'vertex_index' keeps no weight per point (K = 0); "
+                             f"{RECOMPUTE}")
         need("vertex_value", w.vertex_value, w.vertex_index.shape, "f")
         if w.vertex_index.size and (w.vertex_index.min() < 0 or w.vertex_index.max() >= m):
             raise InputError(f"{where} 'vertex_index' refers to cage vertices that do not exist")
@@ -483,7 +607,7 @@ def check_points_match(w, points, weights_path, model_path):
             float(np.ptp(points, axis=0).max()) or 1.0)):
         raise InputError(
             f"{weights_path}: its {w.n_points} points are not the vertices of {model_path} "
-            f"({len(points)} points); recompute with `precompute weights {model_path} CAGE`")
+            f"({len(points)} points); recompute with `cage-precompute weights {model_path} CAGE`")
 
 
 # ---------------------------------------------------------------------------------------
@@ -492,25 +616,9 @@ def check_points_match(w, points, weights_path, model_path):
 
 def atomic_write(path, data):
     """Write bytes to ``path`` through a temporary file in the same folder and a rename."""
-    _atomic(Path(path), lambda fh: fh.write(data))
+    from .outfile import atomic_write as write_atomically
 
-
-def _atomic(path, write):
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"{path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        # mkstemp creates 0600; give the file the permissions a plain open() would
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(Path(path), lambda fh: fh.write(data))
 
 
 def _check_file(path, suffixes, what):

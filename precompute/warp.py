@@ -225,7 +225,7 @@ def grid_layout(w, image_shape):
     shape = w.meta.get("grid_shape")
     if shape is None or len(shape) != 2 or shape[0] * shape[1] != w.n_points:
         raise InputError(f"the weights' meta has grid_shape {shape!r}, which does not fit its "
-                         f"{w.n_points} points; recompute them with `precompute weights IMAGE "
+                         f"{w.n_points} points; recompute them with `cage-precompute weights IMAGE "
                          "POLYGON`")
     size = w.meta.get("image_size") or [image_shape[1], image_shape[0]]
     return (float(size[0]), float(size[1])), grid_triangles(tuple(shape))

@@ -43,9 +43,7 @@ def test_polygon_command_writes_a_valid_polygon(tmp_path, capsys):
     cage = io.load_cage(out)
     np.testing.assert_array_equal(cage.vertices[::2], [[10, 20], [10, 220], [110, 220],
                                                        [110, 20]])
-    with pytest.raises(SystemExit) as exc:
-        main(["polygon", "--help"])
-    assert exc.value.code == 0
+    assert main(["polygon", "--help"]) == 0
     assert "counter-clockwise on screen" in capsys.readouterr().out
 
 

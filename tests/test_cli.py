@@ -121,10 +121,12 @@ def test_bad_inputs_exit_cleanly(tmp_path, capsys, demo_weights):
 
 def test_help_and_console_script():
     for cmd in (["--help"], ["weights", "--help"], ["info", "--help"], ["deform", "--help"]):
-        with pytest.raises(SystemExit) as exc:
-            main(cmd)
-        assert exc.value.code == 0
+        assert main(cmd) == 0
     script = shutil.which("cage-precompute", path=str(Path(sys.executable).parent))
     assert script, "the console script is installed next to the interpreter"
     res = subprocess.run([script, "info", "/nonexistent.npz"], capture_output=True, text=True)
     assert res.returncode == 2 and "no such file" in res.stderr
+    # a usage error is one line too, pointing at the help
+    res = subprocess.run([script, "weights", "--grid", "x"], capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert res.stderr.startswith("error: ") and "--help" in res.stderr

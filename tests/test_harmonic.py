@@ -240,7 +240,7 @@ def test_too_large_grid_is_refused_with_the_number():
     need, have = (float(x) for x in re.findall(r"([\d.]+) GiB", message))
     estimate = harmonic_memory_estimate(shape, V.shape[0], P.shape[0], columns=MIN_COLUMNS)
     assert need > have and f"{estimate / 2**30:.1f}" == f"{need:.1f}"
-    with pytest.raises(InputError, match="GiB"):
+    with pytest.raises(InputError, match=r"needs about 4\d\d MiB but 50 MiB is available"):
         harmonic_3d(P, V, F, grid=64, memory_limit=50 * 2**20)
 
 

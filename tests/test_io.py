@@ -173,7 +173,7 @@ def test_pickled_npz_is_refused(tmp_path):
 def test_not_an_npz(tmp_path):
     path = tmp_path / "junk.npz"
     path.write_bytes(b"this is not a zip file")
-    with pytest.raises(InputError, match="not a readable"):
+    with pytest.raises(InputError, match="not an .npz archive"):
         io.load_weights(path)
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from precompute.errors import InputError
 from precompute.io import atomic_write, save_image
+from precompute.npzfile import read_arrays
 
 FORMAT = "cagedeform-poses"
 VERSION = 1
@@ -127,12 +128,15 @@ class PoseSequence:
                 if not isinstance(data, dict):
                     raise ValueError("not a JSON object")
             else:
-                with np.load(path, allow_pickle=False) as npz:
-                    data = {k: npz[k] for k in npz.files}
+                data = read_arrays(path, ("format", "version", "times", "poses"),
+                                   "save the keyframes again")
             fmt, version = str(data.get("format", "")), int(data.get("version", -1))
             poses = np.asarray(data["poses"], dtype=np.float64)
             times = np.asarray(data["times"], dtype=np.float64)
-        except (KeyError, ValueError, TypeError, OSError, EOFError) as exc:
+        except (KeyError, ValueError, TypeError, OSError, EOFError, RecursionError,
+                OverflowError) as exc:
+            if isinstance(exc, InputError):
+                raise
             raise InputError(f"{path}: is not a readable pose sequence ({exc})") from None
         if fmt != FORMAT or version != VERSION:
             raise InputError(f"{path}: format {fmt!r} version {version}, expected {FORMAT!r} "

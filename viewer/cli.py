@@ -20,12 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from precompute import __version__
-from precompute.cli import run_command
+from precompute.cli import Parser, parse, run_command
 from precompute.errors import InputError
 
 from .camera import CAMERA_HELP
 
 DEFAULT_SIZE = (800, 800)
+# the largest framebuffer side GL drivers commonly allow (GL_MAX_RENDERBUFFER_SIZE)
+MAX_SIZE = 16384
 EPILOG = """examples:
   cage-viewer render assets/demo/model.obj W.npz -o rest.png
   cage-viewer render assets/demo/model.obj W.npz --cage assets/demo/cage_bent.obj \\
@@ -37,7 +39,7 @@ EPILOG = """examples:
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="cage-viewer", description="Draw models deformed by a cage, on the GPU.",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"cagedeform {__version__}")
@@ -54,7 +56,7 @@ def build_parser():
         "moved polygon (--cage), at the image's size unless --size says otherwise.")
     p.add_argument("model", help="the model the weights were computed for: a 3D mesh "
                    "(OBJ/OFF/PLY/STL), or the image of 2D weights")
-    p.add_argument("weights", help="weights file (.npz) from `precompute weights`")
+    p.add_argument("weights", help="weights file (.npz) from `cage-precompute weights`")
     p.add_argument("--cage", default=None, metavar="DEFORMED_CAGE",
                    help="the cage moved (same vertices, same order; in 2D a polygon .txt); "
                    "default: the rest cage")
@@ -142,8 +144,10 @@ def main(argv=None):
     """Run the command line; return the exit code (0 success, 2 bad input, 1 GL failure)."""
     from .shaders import ShaderError
 
-    args = build_parser().parse_args(argv)
-    return run_command(args, "use sparse weights (`precompute weights ... --sparse 16`) or "
+    args, code = parse(build_parser(), argv)
+    if args is None:
+        return code
+    return run_command(args, "use sparse weights (`cage-precompute weights ... --sparse 16`) or "
                        "fewer points", failures=(ShaderError,))
 
 
@@ -160,6 +164,9 @@ def parse_size(text):
         size = size * 2
     if len(size) != 2 or min(size) < 1:
         raise InputError(f"--size {text!r}: expected WxH with positive integers, e.g. 800x600")
+    if max(size) > MAX_SIZE:
+        raise InputError(f"--size {text!r}: at most {MAX_SIZE} pixels a side (what GL "
+                         "renderers draw into)")
     return size
 
 
@@ -189,6 +196,7 @@ def parse_background(text):
 
 def cmd_render(args):
     from precompute import io
+    from precompute.outfile import check_output
 
     from . import colormap, context
     from .camera import frame, parse_camera
@@ -198,8 +206,7 @@ def cmd_render(args):
     out = Path(args.output)
     if out.suffix.lower() != ".png":
         raise InputError(f"-o {out}: the image is written as PNG; name it *.png")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    check_output(out)
     size = parse_size(args.size)
     vertex = parse_color(args.color)
     if args.samples < 0:

@@ -153,7 +153,7 @@ class Deformer(context.GPUObjects):
             raise CapacityError(
                 f"deforming {n:,} points with {what} needs {format_bytes(total)} of GPU "
                 f"memory ({parts}), more than the {format_bytes(memory_limit)} allowed; "
-                "use sparse weights (`precompute weights ... --sparse 16`), fewer points, "
+                "use sparse weights (`cage-precompute weights ... --sparse 16`), fewer points, "
                 "or raise the limit (--gpu-memory GIB)")
         for layout, description in layouts.values():
             layout.check(max_size, description)

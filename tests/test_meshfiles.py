@@ -1,0 +1,133 @@
+"""The OBJ, OFF and PLY readers and writers: exact float64, every vertex in file order,
+header counts honoured; files written by trimesh read back the same."""
+import numpy as np
+import pytest
+import trimesh
+
+from precompute import io
+from precompute.cagegen import box_cage
+from precompute.errors import InputError
+
+
+@pytest.fixture
+def mesh():
+    v, f = box_cage(np.zeros(3), np.ones(3), (3, 2, 2))
+    rng = np.random.default_rng(3)
+    return v * rng.uniform(1e-3, 1e6) + rng.normal(size=v.shape) * 1e-7, f
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".off", ".ply"])
+def test_round_trip_is_exact(tmp_path, mesh, suffix):
+    v, f = mesh
+    io.save_mesh(tmp_path / f"m{suffix}", v, f)
+    got_v, got_f = io.load_mesh(tmp_path / f"m{suffix}")
+    np.testing.assert_array_equal(got_v, v)
+    np.testing.assert_array_equal(got_f, f)
+
+
+@pytest.mark.parametrize("encoding", ["binary", "ascii"])
+def test_ply_written_by_trimesh_reads_the_same(tmp_path, mesh, encoding):
+    v, f = mesh
+    m = trimesh.Trimesh(v, f, process=False)
+    m.visual.vertex_colors = np.tile([10, 20, 30, 255], (len(v), 1))
+    (tmp_path / "m.ply").write_bytes(trimesh.exchange.ply.export_ply(m, encoding=encoding,
+                                                                     vertex_normal=True))
+    got_v, got_f = io.load_mesh(tmp_path / "m.ply")
+    # trimesh writes a fixed number of decimals
+    np.testing.assert_allclose(got_v, v, rtol=0, atol=1e-7 * np.abs(v).max())
+    np.testing.assert_array_equal(got_f, f)
+
+
+def test_off_written_by_trimesh_reads_the_same(tmp_path, mesh):
+    v, f = mesh
+    (tmp_path / "m.off").write_text(trimesh.exchange.off.export_off(
+        trimesh.Trimesh(v, f, process=False), digits=12))
+    got_v, got_f = io.load_mesh(tmp_path / "m.off")
+    np.testing.assert_allclose(got_v, v, rtol=0, atol=1e-11 * np.abs(v).max())
+    np.testing.assert_array_equal(got_f, f)
+
+
+def _ply(tmp_path, order, faces_blob, n_faces, extra=""):
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1]], dtype=order + "f8")
+    head = (f"ply\nformat {'binary_little_endian' if order == '<' else 'binary_big_endian'}"
+            " 1.0\ncomment made by hand\nelement vertex 5\nproperty double x\n"
+            "property double y\nproperty double z\n"
+            f"element face {n_faces}\nproperty list uchar int vertex_indices\n{extra}"
+            "end_header\n").encode()
+    path = tmp_path / "m.ply"
+    path.write_bytes(head + v.tobytes() + faces_blob)
+    return path
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_binary_ply_quads_and_mixed_polygons_are_fanned(tmp_path, order):
+    i4 = order + "i4"
+    quad = bytes([4]) + np.array([0, 1, 2, 3], i4).tobytes()
+    tri = bytes([3]) + np.array([0, 1, 4], i4).tobytes()
+    v, f = io.load_mesh(_ply(tmp_path, order, quad + tri, 2))
+    assert v.shape == (5, 3) and v[2].tolist() == [1, 1, 0]
+    np.testing.assert_array_equal(f, [[0, 1, 2], [0, 2, 3], [0, 1, 4]])
+    v, f = io.load_mesh(_ply(tmp_path, order, quad + quad, 2))
+    np.testing.assert_array_equal(f, [[0, 1, 2], [0, 2, 3]] * 2)
+
+
+def test_truncated_binary_ply_is_refused(tmp_path):
+    tri = bytes([3]) + np.array([0, 1, 4], "<i4").tobytes()
+    with pytest.raises(InputError, match="truncated"):
+        io.load_mesh(_ply(tmp_path, "<", tri * 2, 3))
+    with pytest.raises(InputError, match="truncated"):
+        io.load_mesh(_ply(tmp_path, "<", tri + tri[:-2], 2))
+
+
+def test_ascii_ply_with_extra_properties_and_elements(tmp_path):
+    path = tmp_path / "m.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n"
+                    "property float y\nproperty float z\nproperty uchar red\n"
+                    "element face 2\nproperty list uchar int vertex_indices\n"
+                    "property uchar flags\nelement edge 1\nproperty int a\nproperty int b\n"
+                    "end_header\n0 0 0 255\n1 0 0 0\n0 1 0 7\n0 0 1 9\n3 0 2 1 5\n"
+                    "3 0 1 3 6\n0 1\n")
+    v, f = io.load_mesh(path)
+    np.testing.assert_array_equal(v, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    np.testing.assert_array_equal(f, [[0, 2, 1], [0, 1, 3]])
+
+
+@pytest.mark.parametrize("text,match", [
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n", "does not exist"),
+    ("OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n", "needs 3 numbers"),
+    ("OFF\n3 1 0\n0 0 0\n1 0 x\n0 1 0\n3 0 1 2\n", "must be numbers"),
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1.5 2\n", "not a vertex index"),
+    ("OFF\n3 x 0\n", "not a count"),
+    ("FOO\n3 1 0\n", "not an OFF file"),
+])
+def test_malformed_off_is_refused(tmp_path, text, match):
+    (tmp_path / "m.off").write_text(text)
+    with pytest.raises(InputError, match=match):
+        io.load_mesh(tmp_path / "m.off")
+
+
+def test_off_with_comments_counts_on_the_first_line_and_colours(tmp_path):
+    (tmp_path / "m.off").write_text("COFF 4 2 0\n# a comment\n0 0 0 1 1 1 1\n1 0 0 1 1 1 1\n"
+                                    "1 1 0 1 1 1 1\n0 1 0 1 1 1 1\n4 0 1 2 3 255 0 0\n"
+                                    "3 0 1 2\n")
+    v, f = io.load_mesh(tmp_path / "m.off")
+    assert v.shape == (4, 3)
+    np.testing.assert_array_equal(f, [[0, 1, 2], [0, 2, 3], [0, 1, 2]])
+
+
+@pytest.mark.parametrize("line,match", [("f 1 2 9", "vertex 9"), ("f 1 2", "at least 3"),
+                                        ("f 1 0 2", "vertex 0"), ("f 1 a 2", "not a vertex"),
+                                        ("v 1 2 x", "must be numbers")])
+def test_malformed_obj_is_refused(tmp_path, line, match):
+    (tmp_path / "m.obj").write_text(f"v 0 0 0\nv 1 0 0\nv 0 1 0\n{line}\n")
+    with pytest.raises(InputError, match=match):
+        io.load_mesh(tmp_path / "m.obj")
+
+
+def test_stl_goes_through_trimesh(tmp_path, mesh):
+    v, f = mesh
+    io.save_mesh(tmp_path / "m.stl", v, f)
+    got_v, got_f = io.load_mesh(tmp_path / "m.stl")
+    # STL stores float32 triangles; trimesh merges their corners on reading
+    assert len(got_f) == len(f)
+    np.testing.assert_allclose(got_v[got_f], v[f], rtol=1e-6)

@@ -1,0 +1,508 @@
+"""Regression corpus: each bad input once found to give a traceback, a hang or a silently
+wrong result, with the answer it must give now (exit 2 and one ``error: FILE: ...`` line,
+or a correct result)."""
+import json
+import os
+import struct
+import subprocess
+import sys
+import zlib
+
+import numpy as np
+import pytest
+
+from badinput import (add_member, assert_refused, meta_of, rewrite_npz, run_cli,
+                      with_meta, write_box_pair, write_weights)
+from conftest import ROOT
+from precompute import io
+from precompute.cagegen import box_cage
+
+DEMO = ROOT / "assets" / "demo"
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("reproducers")
+    model, cage = write_box_pair(folder)
+    return {
+        "folder": folder, "model": model, "cage": cage,
+        "w3": write_weights(folder / "w3.npz"),
+        "green": write_weights(folder / "green.npz", method="green"),
+        "w2": write_weights(folder / "w2.npz", dim=2),
+        "sparse": write_weights(folder / "sparse.npz", sparse=4),
+    }
+
+
+# ------------------------------------------------------------------ silent wrong output
+
+
+def test_truncated_off_is_refused(tmp_path):
+    v, f = box_cage(np.zeros(3), np.ones(3), (4, 4, 4))
+    path = tmp_path / "m.off"
+    io.save_mesh(path, v, f)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:len(lines) - 20]) + "\n")
+    with pytest.raises(io.InputError, match=f"header says {len(f)} faces but the file has"):
+        io.load_mesh(path)
+
+
+def test_truncated_ascii_ply_is_refused(tmp_path):
+    path = tmp_path / "m.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 4\n"
+                    "property list uchar int vertex_indices\nend_header\n"
+                    "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n")
+    with pytest.raises(io.InputError, match="says 4 face elements but the file has 2"):
+        io.load_mesh(path)
+
+
+@pytest.mark.parametrize("index", ["1e-300", "-0", "0.0", "-1"])
+def test_ply_face_index_that_is_not_a_vertex_number_is_refused(tmp_path, index):
+    path = tmp_path / "m.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\n"
+                    "property double y\nproperty double z\nelement face 1\n"
+                    "property list uchar int vertex_indices\nend_header\n"
+                    f"0 0 0\n1 0 0\n0 1 0\n3 {index} 1 2\n")
+    with pytest.raises(io.InputError, match="m.ply"):
+        io.load_mesh(path)
+
+
+@pytest.mark.parametrize("mapping", [[0, 1, 2, 3, 4, 5, 6, 6, 6], [0, 1, 2, 3, 4, 5, 6, 7, 99],
+                                     [0, 1, 2, 3, 4, 5, 6, 7, -1], "x", [0.5] * 9])
+def test_broken_raw_to_welded_map_is_refused(files, tmp_path, capsys, mapping):
+    meta = meta_of(files["w3"])
+    meta["cage_raw_to_welded"] = mapping
+    bad = with_meta(files["w3"], tmp_path / "bad.npz", json.dumps(meta))
+    code, _, err = run_cli(["deform", bad, files["cage"], "-o", tmp_path / "o.obj"], capsys)
+    assert_refused(code, err, bad)
+    assert not (tmp_path / "o.obj").exists()
+
+
+def test_raw_layout_deformed_cage_maps_through_the_weld(files, tmp_path, capsys):
+    cv, cf = box_cage(np.full(3, -1.0), np.full(3, 1.0))
+    raw = np.concatenate([cv, cv[:1]])  # the file repeats vertex 0 at the end
+    w = write_weights(tmp_path / "w.npz", raw_to_welded=np.r_[np.arange(len(cv)), 0])
+    moved = raw * 2.0
+    io.save_mesh(tmp_path / "raw.obj", moved, np.r_[cf, [[0, 1, len(cv)]]])
+    code, _, err = run_cli(["deform", w, tmp_path / "raw.obj", "-o", tmp_path / "o.obj"],
+                           capsys)
+    assert code == 0, err
+    got, _ = io.load_mesh(tmp_path / "o.obj")
+    rest = io.load_weights(w).points
+    np.testing.assert_allclose(got, 2.0 * rest, atol=1e-5)
+
+
+def test_ply_output_keeps_float64(files, tmp_path, capsys):
+    v, f = box_cage(np.full(3, 5e6), np.full(3, 5e6 + 1.0))
+    v = v + np.linspace(0, 1e-3, len(v))[:, None]
+    io.save_mesh(tmp_path / "m.ply", v, f)
+    got, got_f = io.load_mesh(tmp_path / "m.ply")
+    np.testing.assert_array_equal(got, v)
+    np.testing.assert_array_equal(got_f, f)
+
+
+def test_green_deform_with_an_enormous_cage_is_refused_not_nan(files, tmp_path, capsys):
+    cv, cf = box_cage(np.full(3, -1.0), np.full(3, 1.0))
+    for scale, ok in ((1e155, False), (1e40, True)):
+        io.save_mesh(tmp_path / "big.obj", cv * scale, cf)
+        out = tmp_path / "o.obj"
+        code, _, err = run_cli(["deform", files["green"], tmp_path / "big.obj", "-o", out],
+                               capsys)
+        if ok:
+            assert code == 0, err
+            assert np.isfinite(io.load_mesh(out)[0]).all()
+        else:
+            assert_refused(code, err, "big.obj")
+
+
+def test_obj_keeps_every_vertex_in_file_order(tmp_path):
+    path = tmp_path / "m.obj"
+    # a BOM, an unreferenced vertex, UV and normal indices that split nothing
+    path.write_bytes("\ufeffv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 9 9 9\nvt 0 0\nvt 1 0\n"
+                     "vn 0 0 1\nf 1/1/1 3/2/1 2/1/1\nf 1/2 2/1 4/2\nf -5 -2 -4\n"
+                     .encode("utf-8"))
+    v, f = io.load_mesh(path)
+    np.testing.assert_array_equal(v, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [9, 9, 9]])
+    np.testing.assert_array_equal(f, [[0, 2, 1], [0, 1, 3], [0, 3, 1]])
+
+
+@pytest.mark.parametrize("argv", [["--circle", "nan", "0", "5"], ["--rect", "0", "0", "nan", "10"],
+                                  ["--circle", "0", "inf", "5"], ["--circle", "0", "0", "inf"]])
+def test_polygon_with_nan_or_inf_is_refused(tmp_path, capsys, argv):
+    out = tmp_path / "p.txt"
+    code, _, err = run_cli(["polygon", *argv, "-o", out], capsys)
+    assert_refused(code, err, argv[0])
+    assert not out.exists()
+
+
+def test_sparse_zero_and_grid_zero_are_refused(files, tmp_path, capsys):
+    out = tmp_path / "w.npz"
+    code, _, err = run_cli(["weights", files["model"], files["cage"], "-m", "mvc", "-o", out,
+                            "--sparse", "0"], capsys)
+    assert_refused(code, err, "--sparse 0")
+    code, _, err = run_cli(["weights", DEMO / "checker.png", DEMO / "polygon.txt", "-m", "mvc",
+                            "-o", out, "--grid", "0"], capsys)
+    assert_refused(code, err, "--grid 0")
+    assert not out.exists()
+
+
+# -------------------------------------------------------------------------- tracebacks
+
+
+def _npz_variants(src, folder):
+    data = src.read_bytes()
+    flipped = bytearray(data)
+    for k in range(200, len(flipped), 97):
+        flipped[k] ^= 0xFF
+    raw_npy = folder / "raw.npz"
+    np.save(folder / "raw.npy", np.zeros(4))
+    raw_npy.write_bytes((folder / "raw.npy").read_bytes())
+    junk = folder / "junk.npz"
+    with open(junk, "wb") as fh:
+        np.savez(fh, something=np.arange(3))
+    out = {"truncated": data[:len(data) // 2], "bitflip": bytes(flipped),
+           "text": b"not a zip file at all"}
+    paths = [raw_npy, junk]
+    for name, blob in out.items():
+        (folder / f"{name}.npz").write_bytes(blob)
+        paths.append(folder / f"{name}.npz")
+    return paths
+
+
+def test_corrupt_npz_files_give_one_line(files, tmp_path, capsys):
+    for path in _npz_variants(files["w3"], tmp_path):
+        code, _, err = run_cli(["info", path], capsys)
+        line = assert_refused(code, err, path)
+        assert "allow_pickle" not in line
+
+
+@pytest.mark.parametrize("meta", ["[]", "3", '"text"', "null", "[" * 100000 + "]" * 100000,
+                                  '{"a": ' + "9" * 5000 + "}", "{not json",
+                                  '{"quality": 3}', '{"quality": {"exact": 1}}',
+                                  '{"timings": {"total_s": "fast"}}', '{"timings": []}'])
+def test_malformed_meta_gives_one_line(files, tmp_path, capsys, meta):
+    bad = with_meta(files["w3"], tmp_path / "bad.npz", meta)
+    code, _, err = run_cli(["info", bad], capsys)
+    assert_refused(code, err, bad)
+
+
+@pytest.mark.parametrize("key,value", [
+    ("version", np.array([1, 1])), ("version", np.array("1")), ("version", np.array(np.nan)),
+    ("dim", np.array([3])), ("dim", np.array("3")), ("dim", np.array(np.nan)),
+    ("format", np.array(7)), ("method", np.array(["mvc"])), ("meta", np.array([1.0])),
+])
+def test_bad_scalar_keys_give_one_line(files, tmp_path, capsys, key, value):
+    bad = rewrite_npz(files["w3"], tmp_path / "bad.npz", **{key: value})
+    code, _, err = run_cli(["info", bad], capsys)
+    assert_refused(code, err, bad)
+
+
+@pytest.mark.parametrize("key,value", [("image", 5), ("image", ["a"]), ("grid_shape", "x"),
+                                       ("grid_shape", [0, 0]), ("grid_shape", [5, 5, 1]),
+                                       ("image_size", [0, 16]), ("image_size", None),
+                                       ("grid_shape", [4, 4])])
+def test_bad_2d_meta_gives_one_line(files, tmp_path, capsys, key, value):
+    meta = meta_of(files["w2"])
+    meta[key] = value
+    if value is None:
+        meta[key] = {"w": 16}
+    bad = with_meta(files["w2"], tmp_path / "bad.npz", json.dumps(meta))
+    io.save_polygon(tmp_path / "moved.txt", io.load_weights(files["w2"]).cage_vertices)
+    code, _, err = run_cli(["deform", bad, tmp_path / "moved.txt", "-o", tmp_path / "o.png",
+                            "--image", DEMO / "checker.png"], capsys)
+    assert_refused(code, err, bad)
+
+
+def test_sparse_k_zero_is_refused(files, tmp_path, capsys):
+    with np.load(files["sparse"]) as data:
+        n = data["points"].shape[0]
+    bad = rewrite_npz(files["sparse"], tmp_path / "bad.npz",
+                      vertex_index=np.zeros((n, 0), np.int32),
+                      vertex_value=np.zeros((n, 0), np.float32))
+    code, _, err = run_cli(["info", bad], capsys)
+    assert_refused(code, err, bad)
+
+
+def test_output_path_failures_are_found_before_computing(files, tmp_path, capsys, monkeypatch):
+    import precompute.bind
+
+    def no_bind(*args, **kwargs):
+        raise AssertionError("computed before checking the output")
+
+    monkeypatch.setattr(precompute.bind, "bind", no_bind)
+    (tmp_path / "dir.npz").mkdir()
+    long_name = tmp_path / ("a" * 300 + ".npz")
+    for out in (tmp_path / "dir.npz", "/proc/x.npz", long_name, tmp_path / "nope" / "w.npz"):
+        code, _, err = run_cli(["weights", files["model"], files["cage"], "-m", "mvc",
+                                "-o", out], capsys)
+        assert_refused(code, err)
+    monkeypatch.setattr(os, "statvfs", lambda _: os.statvfs_result((4096, 4096, 10, 0, 0, 10,
+                                                                    0, 0, 0, 255)))
+    code, _, err = run_cli(["weights", files["model"], files["cage"], "-m", "mvc",
+                            "-o", tmp_path / "w.npz"], capsys)
+    assert "free" in assert_refused(code, err, "w.npz")
+
+
+def test_a_full_disk_during_the_write_leaves_nothing(files, tmp_path, capsys, monkeypatch):
+    import errno
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    out = tmp_path / "w.npz"
+    code, _, err = run_cli(["weights", files["model"], files["cage"], "-m", "mvc", "-o", out,
+                            "--quiet"], capsys)
+    assert "disk is full" in assert_refused(code, err, out)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("command", ["deform", "polygon", "cage"])
+def test_other_commands_check_the_output_first(files, tmp_path, capsys, command):
+    (tmp_path / "d.obj").mkdir()
+    (tmp_path / "d.txt").mkdir()
+    argv = {"deform": ["deform", files["w3"], files["cage"], "-o", tmp_path / "d.obj"],
+            "polygon": ["polygon", "--circle", "0", "0", "5", "-o", tmp_path / "d.txt"],
+            "cage": ["cage", files["model"], "-o", tmp_path / "d.obj", "--kind", "box"]}
+    code, _, err = run_cli(argv[command], capsys)
+    assert "is a folder" in assert_refused(code, err)
+
+
+def _png_header(width, height):
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"IDAT", zlib.compress(b"\0" * 16)) + chunk(b"IEND", b""))
+
+
+def test_decompression_bomb_image_is_refused(tmp_path, capsys):
+    bomb = tmp_path / "bomb.png"
+    bomb.write_bytes(_png_header(20000, 20000))
+    code, _, err = run_cli(["weights", bomb, DEMO / "polygon.txt", "-m", "mvc",
+                            "-o", tmp_path / "w.npz"], capsys)
+    assert "pixels" in assert_refused(code, err, bomb)
+
+
+def test_obj_with_two_coordinate_vertices_is_refused(tmp_path, capsys):
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0\nv 1 0\nv 0 1\nf 1 2 3\n")
+    code, _, err = run_cli(["check-cage", path], capsys)
+    assert "3 coordinates" in assert_refused(code, err, path)
+
+
+@pytest.mark.parametrize("flags", [["--offset", "nan"], ["--offset", "inf"],
+                                   ["--offset", "-1"], ["--faces", "3"],
+                                   ["--kind", "box", "--margin", "nan"],
+                                   ["--kind", "box", "--subdiv", "0"]])
+def test_bad_cage_options_are_refused(files, tmp_path, capsys, flags):
+    code, _, err = run_cli(["cage", files["model"], "-o", tmp_path / "c.obj", *flags], capsys)
+    assert_refused(code, err, flags[-2])
+
+
+@pytest.mark.parametrize("scale", [1e300, 1e-300, 1e150])
+def test_models_scaled_out_of_range_are_refused(files, tmp_path, capsys, scale):
+    v, f = io.load_mesh(files["model"])
+    path = tmp_path / "scaled.obj"
+    io.save_mesh(path, v * scale, f)
+    for argv in (["cage", path, "-o", tmp_path / "c.obj"], ["check-cage", path]):
+        code, _, err = run_cli(argv, capsys)
+        assert_refused(code, err, path)
+    # as points a tiny model is fine: it sits at the cage's centre
+    code, _, err = run_cli(["weights", path, files["cage"], "-m", "mvc", "-o",
+                            tmp_path / "w.npz", "--quiet"], capsys)
+    if scale < 1:
+        assert code == 0, err
+    else:
+        assert_refused(code, err, path)
+
+
+def test_2d_deform_to_jpeg_writes_rgb(files, tmp_path, capsys):
+    out = tmp_path / "o.jpg"
+    io.save_polygon(tmp_path / "moved.txt", io.load_weights(files["w2"]).cage_vertices * 0.9)
+    io.save_image(tmp_path / "im.png", np.full((16, 16, 4), 200, np.uint8))
+    code, _, err = run_cli(["deform", files["w2"], tmp_path / "moved.txt", "-o", out,
+                            "--image", tmp_path / "im.png"], capsys)
+    assert code == 0, err
+    from PIL import Image
+
+    with Image.open(out) as img:
+        assert img.mode == "RGB" and img.size == (16, 16)
+
+
+def test_info_into_a_closed_pipe_prints_no_traceback(files):
+    script = (f"import sys; sys.argv = ['cage-precompute', 'info', {str(files['w3'])!r}]; "
+              "from precompute.cli import main; sys.exit(main())")
+    for _ in range(3):
+        proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, cwd=ROOT)
+        proc.stdout.read(1)
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        proc.wait(timeout=60)
+        assert "Traceback" not in err and "Error" not in err, err
+
+
+# ----------------------------------------------------------------- hangs, late failures
+
+
+@pytest.mark.parametrize("argv", [
+    ["weights", "MODEL", "CAGE", "-m", "harmonic", "--grid", "2147483647"],
+    ["weights", "MODEL", "CAGE", "-m", "harmonic", "--grid", "99999999999999999999"],
+    ["weights", DEMO / "checker.png", DEMO / "polygon.txt", "-m", "mvc", "--grid", "30000"],
+    ["weights", DEMO / "checker.png", DEMO / "polygon.txt", "-m", "mvc",
+     "--grid", "99999999999999999999"],
+    ["cage", "MODEL", "--resolution", "100000"],
+    ["cage", "MODEL", "--resolution", "3000"],
+    ["cage", "MODEL", "--kind", "box", "--subdiv", "30000"],
+    ["polygon", "--circle", "0", "0", "5", "--count", "20000000"],
+])
+def test_oversized_jobs_are_refused_up_front(files, tmp_path, capsys, argv):
+    argv = [files["model"] if a == "MODEL" else files["cage"] if a == "CAGE" else a
+            for a in argv]
+    out = tmp_path / ("o.npz" if argv[0] == "weights" else "o.obj" if argv[0] == "cage"
+                      else "o.txt")
+    code, _, err = run_cli([*argv, "-o", out], capsys)
+    line = assert_refused(code, err)
+    if argv[0] != "polygon":
+        assert "available" in line
+    assert not out.exists()
+
+
+def test_check_cage_on_a_big_polygon_has_bounded_memory(tmp_path, capsys):
+    import tracemalloc
+
+    from precompute.polygon import circle_polygon
+
+    path = tmp_path / "p.txt"
+    io.save_polygon(path, circle_polygon(0, 0, 100, 20000))
+    tracemalloc.start()
+    try:
+        code, out, err = run_cli(["check-cage", path], capsys)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert code == 0, err
+    assert "usable: yes" in out
+    assert peak < 200 * 2 ** 20, peak
+
+
+def test_zip_bomb_under_an_extra_key_is_not_decompressed(files, tmp_path, capsys, monkeypatch):
+    bad = tmp_path / "bomb.npz"
+    bad.write_bytes(files["w3"].read_bytes())
+    add_member(bad, "extra.npy", b"\0" * (64 * 2 ** 20))
+    import zipfile
+
+    opened = []
+    real_open = zipfile.ZipFile.open
+
+    def spy(self, name, *args, **kwargs):
+        opened.append(getattr(name, "filename", name))
+        return real_open(self, name, *args, **kwargs)
+
+    monkeypatch.setattr(zipfile.ZipFile, "open", spy)
+    code, out, err = run_cli(["info", bad], capsys)
+    assert code == 0, err
+    assert "extra.npy" not in opened and "points.npy" in opened
+
+
+def test_weights_larger_than_memory_are_refused_before_reading(files, tmp_path, capsys,
+                                                               monkeypatch):
+    from precompute import npzfile
+
+    monkeypatch.setattr(npzfile, "available_memory", lambda: 1000)
+    code, _, err = run_cli(["info", files["w3"]], capsys)
+    assert "available" in assert_refused(code, err, files["w3"])
+
+
+def _wait_for_temporary(folder, proc):
+    import time
+
+    for _ in range(600):
+        # the writer has begun once the temporary file holds its first bytes
+        if any(entry.name.endswith(".tmp") and entry.stat().st_size >= 1000
+               for entry in os.scandir(folder)):
+            return True
+        if proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
+def test_signals_remove_the_temporary_file(tmp_path, signame):
+    import signal
+
+    script = ("import time\nfrom precompute import outfile\n"
+              "outfile.remove_temporaries_on_signals()\n"
+              "def slow(fh):\n    fh.write(b'x' * 1000); fh.flush()\n"
+              "    while True: time.sleep(0.01)\n"
+              f"outfile.atomic_write({str(tmp_path / 'W.npz')!r}, slow)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT)
+    try:
+        assert _wait_for_temporary(tmp_path, proc)
+        proc.send_signal(getattr(signal, signame))
+        assert proc.wait(timeout=30) == -getattr(signal, signame)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert os.listdir(tmp_path) == []
+
+
+def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
+    from precompute import outfile
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stale = tmp_path / f".W.npz.{dead}.abcd.tmp"
+    mine = tmp_path / f".W.npz.{os.getpid()}.efgh.tmp"
+    stale.write_bytes(b"x")
+    mine.write_bytes(b"x")
+    outfile.atomic_write(tmp_path / "W.npz", lambda fh: fh.write(b"data"))
+    assert not stale.exists() and mine.exists()
+    assert (tmp_path / "W.npz").read_bytes() == b"data"
+
+
+# --------------------------------------------------------------------- misleading messages
+
+
+def test_mesh_with_vertices_but_no_faces_says_so(tmp_path, capsys):
+    path = tmp_path / "points.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    code, _, err = run_cli(["check-cage", path], capsys)
+    assert "no faces" in assert_refused(code, err, path)
+
+
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16", "cp1252"])
+def test_non_utf8_meshes_are_read(tmp_path, encoding):
+    path = tmp_path / "m.obj"
+    text = "# modèle à été créé\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+    path.write_bytes(text.encode(encoding))
+    v, f = io.load_mesh(path)
+    assert v.shape == (3, 3) and f.tolist() == [[0, 1, 2]]
+
+
+def test_hints_name_the_real_command(files, tmp_path, capsys):
+    bad = with_meta(files["w3"], tmp_path / "bad.npz", "[]")
+    code, _, err = run_cli(["info", bad], capsys)
+    line = assert_refused(code, err)
+    assert "`cage-precompute weights`" in line
+
+
+def test_a_non_finite_bind_blames_the_cage(files, tmp_path, capsys, monkeypatch):
+    import precompute.bind
+
+    real = precompute.bind.compute_coordinates
+
+    def poisoned(*args, **kwargs):
+        vw, fw, info = real(*args, **kwargs)
+        vw[3, 1] = np.nan
+        return vw, fw, info
+
+    monkeypatch.setattr(precompute.bind, "compute_coordinates", poisoned)
+    out = tmp_path / "w.npz"
+    code, _, err = run_cli(["weights", files["model"], files["cage"], "-m", "mvc", "-o", out,
+                            "--quiet"], capsys)
+    line = assert_refused(code, err, files["cage"])
+    assert "w.npz" not in line and "cage is degenerate" in line
