@@ -6,6 +6,7 @@
     python -m precompute cage MODEL -o CAGE.obj --kind box       # build a cage
     python -m precompute check-cage CAGE [--model MODEL]         # is a cage usable?
     python -m precompute polygon --rect X0 Y0 X1 Y1 -o poly.txt  # a 2D control polygon
+    python -m precompute export W.npz -o rig.glb                 # the rig as a glTF skin
 
 In 2D, MODEL is an image and CAGE a polygon file (count, then ``x y`` lines); the points
 are the vertices of a regular grid over the image (``--grid`` cells on the longer side).
@@ -24,6 +25,8 @@ from .errors import InputError
 
 MAX_POLYGON_VERTICES = 100_000
 MAX_PADDING = 10.0  # cage --margin and --offset, in bounding-box diagonals
+SUGGESTED_K = 16  # the --sparse K a refusal for memory proposes
+MAX_FPS = 1000  # export --fps: frames baked per second of keyframes
 
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
@@ -69,7 +72,8 @@ def build_parser():
                    "harmonic solves on its own 256-cell grid); harmonic 3D: solve grid "
                    "cells along the cage's longest side (default 64)")
     p.add_argument("--sparse", type=int, default=None, metavar="K",
-                   help="store only the K largest weights per point (renormalised)")
+                   help="store K weights per point: the largest, corrected so that the rest pose "
+                   "stays exact (harmonic: non-negative)")
     p.add_argument("--dtype", choices=["float32", "float64"], default="float32",
                    help="storage precision of the weights (computed in float64; default "
                    "float32, what the GPU reads)")
@@ -99,6 +103,35 @@ def build_parser():
                    "faces are used, and its vertices must be the weights' points)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=cmd_deform)
+
+    p = sub.add_parser(
+        "export", help="write the rig as glTF 2.0 (a skin, or morph targets for Green)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write the model and its cage rig as glTF 2.0 for Blender, game engines and\n"
+        "web viewers. MVC and harmonic weights become a skin with one translating joint per\n"
+        "cage vertex and K influences per point; Green coordinates, which no skin can\n"
+        "express, are baked from --poses as morph targets. 2D weights become the image grid\n"
+        "as a textured plane with the image embedded.",
+        epilog="examples:\n"
+        "  cage-precompute export W.npz -o rig.glb --poses keys.npz --with-cage\n"
+        "  cage-precompute export green.npz -o green.glb --poses keys.npz --fps 24")
+    p.add_argument("weights", help="weights file (.npz)")
+    p.add_argument("-o", "--output", required=True, help="OUT.glb (binary) or OUT.gltf")
+    p.add_argument("--model", default=None, help="3D: the model the weights belong to (its "
+                   "faces are used; default: the faces stored in the weights file)")
+    p.add_argument("--image", default=None, help="2D: the image to embed (default: the one "
+                   "the weights were computed for)")
+    p.add_argument("--influences", type=int, default=8, metavar="K",
+                   help="weights kept per point, stored in sets of 4 (default 8)")
+    p.add_argument("--poses", default=None, metavar="POSES",
+                   help="keyframes saved by the viewer window (Ctrl+K, .npz or .json): an "
+                   "animation with linear translation keys (Green: morph targets)")
+    p.add_argument("--fps", type=float, default=24.0, metavar="N",
+                   help="Green: morph-target frames per second of the poses (default 24)")
+    p.add_argument("--with-cage", action="store_true",
+                   help="also write the cage as lines, moved like the model")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=cmd_export)
 
     p = sub.add_parser(
         "cage", help="build a cage around a 3D model",
@@ -172,7 +205,8 @@ def main(argv=None):
     args, code = parse(build_parser(), argv)
     if args is None:
         return code
-    return run_command(args, "use a coarser model or --grid, or a cage with fewer vertices")
+    return run_command(args, f"use --sparse {SUGGESTED_K}, a coarser model or --grid, or a "
+                       "cage with fewer vertices")
 
 
 def run_command(args, memory_advice, failures=()):
@@ -263,10 +297,10 @@ def load_points(model_path, grid):
 def cmd_weights(args):
     from . import io
     from .bind import bind, bind_memory_estimate, inside_mask, weights_file_size
-    from .memory import require
+    from .memory import available_memory, require, size_text
     from .outfile import check_output
     from .progress import make_bar
-    from .quality import format_report
+    from .quality import format_report, sparse_warnings
 
     if args.threads is not None:
         import numba
@@ -295,9 +329,13 @@ def cmd_weights(args):
     itemsize = np.dtype(args.dtype).itemsize
     n, m = len(points), len(cage.vertices)
     f = len(cage.cage_faces) if args.method == "green" else 0
-    require(bind_memory_estimate(n, m, f, itemsize, args.sparse), args.model,
-            f"binding {n} points to {m} cage vertices ({args.method}, dense float64 while "
-            "computing)", "use a coarser model or --grid, or a cage with fewer vertices")
+    form = f"sparse K={args.sparse}" if args.sparse else "dense"
+    fix = "use a coarser model or --grid, or a cage with fewer vertices"
+    streamed = bind_memory_estimate(n, m, f, itemsize, SUGGESTED_K, args.method)
+    if not args.sparse and m > SUGGESTED_K and streamed <= available_memory():
+        fix = (f"use --sparse {SUGGESTED_K} (streamed, about {size_text(streamed)}), " + fix)
+    require(bind_memory_estimate(n, m, f, itemsize, args.sparse, args.method), args.model,
+            f"binding {n} points to {m} cage vertices ({args.method}, {form})", fix)
     check_output(out, weights_file_size(n, m, f, points.shape[1], itemsize, args.sparse,
                                         len(faces) if points.shape[1] == 3 else 0))
     for note in cage.notes:
@@ -331,6 +369,10 @@ def cmd_weights(args):
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
+    for note in w.meta["notes"][len(cage.notes):]:
+        _say(args, f"note: {note}")
+    for warning in sparse_warnings(q):
+        print(f"warning: {args.output}: {warning}", file=sys.stderr)
     if q["points_outside"] and w.dim == 2:
         _say(args, f"note: {q['points_outside']} of {w.n_points} grid points lie outside the "
              "polygon; the image there is left out of the warp")
@@ -347,32 +389,12 @@ def _is_2d(model):
     return is_image_path(model)
 
 
-def describe(w, path):
-    """A JSON-serialisable summary of a weights file."""
-    arrays = {k: getattr(w, k) for k in ("points", "cage_vertices", "cage_faces",
-                                         "vertex_weights", "vertex_index", "vertex_value",
-                                         "face_weights", "model_faces")}
-    return {
-        "file": str(path),
-        "method": w.method,
-        "dim": w.dim,
-        "points": w.n_points,
-        "cage_vertices": w.n_cage,
-        "cage_faces": w.n_faces(),
-        "form": "sparse" if w.sparse else "dense",
-        "arrays": {k: {"shape": list(v.shape), "dtype": str(v.dtype)}
-                   for k, v in arrays.items() if v is not None},
-        "bytes": int(sum(v.nbytes for v in arrays.values() if v is not None)),
-        "meta": w.meta,
-    }
-
-
 def cmd_info(args):
     from . import io
     from .quality import format_report
 
     w = io.load_weights(args.weights)
-    d = describe(w, args.weights)
+    d = io.describe_weights(w, args.weights)
     if args.json:
         print(json.dumps(d, indent=2, sort_keys=True))
         return 0
@@ -385,6 +407,8 @@ def cmd_info(args):
         print("quality:")
         for line in format_report(w.meta["quality"]):
             print(line)
+    for note in w.meta.get("notes", []):
+        print(f"note: {note}")
     params = w.meta.get("parameters", {})
     timings = w.meta.get("timings", {})
     if params:
@@ -449,6 +473,48 @@ def _refuse_non_finite(w, cage_path):
             raise InputError(f"{cage_path}: the coordinates of {rows} points came out NaN or "
                              "infinite; the cage is degenerate near them (see "
                              f"`cage-precompute check-cage {cage_path}`); fix the cage")
+
+
+def cmd_export(args):
+    from . import io
+    from .gltf import export_gltf
+    from .outfile import check_output
+
+    _finite("--fps", args.fps)
+    if args.fps > MAX_FPS:
+        raise InputError(f"--fps {args.fps}: give at most {MAX_FPS} frames per second")
+    check_output(args.output)
+    w = io.load_weights(args.weights)
+    faces, image, times, poses = None, None, None, None
+    if args.model:
+        if w.dim == 2:
+            raise InputError(f"--model {args.model}: only for 3D weights; 2D uses --image")
+        vertices, faces = io.load_mesh(args.model)
+        io.check_points_match(w, vertices, args.weights, args.model)
+    if w.dim == 2:
+        image_path = args.image or w.meta.get("image")
+        if not image_path:
+            raise InputError(f"{args.weights}: names no image; pass --image IMAGE")
+        image = io.load_image(image_path)
+    if args.poses:
+        # the keyframe format belongs to the window that writes it; reading it needs no GL
+        from viewer.anim import PoseSequence
+
+        sequence = PoseSequence.load(args.poses, w.cage_vertices)
+        if w.method == "green":
+            if not args.fps > 0:
+                raise InputError(f"--fps {args.fps}: give a positive number of frames per "
+                                 "second")
+            poses = np.stack(sequence.sample(args.fps))
+            times = np.linspace(0.0, sequence.duration, len(poses))
+        else:
+            poses, times = np.stack(sequence.poses), np.asarray(sequence.times)
+    report = export_gltf(args.output, w, faces=faces, influences=args.influences,
+                         times=times, poses=poses, with_cage=args.with_cage, image=image)
+    what = f"skin, {w.n_cage} joints" if report.kind == "skin" else "morph targets"
+    _say(args, f"wrote {args.output}: {w.method} {w.dim}D, {w.n_points} points, {what}",
+         *report.lines())
+    return 0
 
 
 def _refuse_polygon_outside(cage, cage_path, image_size):
