@@ -69,7 +69,8 @@ def bind_memory_estimate(n, m, f=0, itemsize=4, sparse=None, method="mvc"):
     if not sparse:
         return (8 + itemsize) * n * (m + f)
     kept = n * min(m, sparse) * (4 + itemsize) + n * f * itemsize
-    return kept + 4 * STREAM_BYTES + (8 * n * m if method == "harmonic" else 0)
+    in_flight = 4 * min(STREAM_BYTES, 8 * n * (m + f))  # a chunk, its cut and its copies
+    return kept + in_flight + (8 * n * m if method == "harmonic" else 0)
 
 
 def weights_file_size(n, m, f, dim, itemsize, sparse=None, model_faces=0):

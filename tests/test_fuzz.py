@@ -446,3 +446,12 @@ def test_viewer_option_parsers(size, color, background, camera):
         forward = cam.target - cam.eye
         assert np.isfinite(np.r_[cam.eye, cam.target, cam.up, forward]).all()
         assert np.linalg.norm(forward) > 0 and 1 <= cam.fov <= 170
+
+
+@fuzz(30)
+@given(flag=st.sampled_from(["--influences", "--fps"]), value=NUMBER)
+def test_export_options(tmp_path, capsys, weights, flag, value):
+    out = tmp_path / "rig.glb"
+    code, _ = cli(["export", weights["mvc"], "-o", out, "--quiet", f"{flag}={value}"], capsys)
+    if code == 0:
+        assert out.stat().st_size > 0

@@ -370,6 +370,24 @@ def test_oversized_jobs_are_refused_up_front(files, tmp_path, capsys, argv):
     assert not out.exists()
 
 
+def test_a_dense_bind_too_big_for_memory_suggests_the_streamed_sparse_one(tmp_path, capsys,
+                                                                       monkeypatch):
+    from badinput import write_image_pair
+    from precompute import memory
+    from precompute.polygon import circle_polygon
+
+    image, _ = write_image_pair(tmp_path)
+    polygon = tmp_path / "many.txt"
+    io.save_polygon(polygon, circle_polygon(8, 8, 6, 2000))
+    monkeypatch.setattr(memory, "available_memory", lambda *a, **k: 300 * 2 ** 20)
+    out = tmp_path / "w.npz"
+    code, _, err = run_cli(["weights", image, polygon, "-m", "mvc", "-o", out], capsys)
+    line = assert_refused(code, err, image)
+    assert "16641 points to 2000 cage vertices (mvc, dense) needs about 381 MiB" in line
+    assert "300 MiB is available; use --sparse 16 (streamed, about" in line
+    assert not out.exists()
+
+
 def test_check_cage_on_a_big_polygon_has_bounded_memory(tmp_path, capsys):
     import tracemalloc
 
