@@ -119,7 +119,11 @@ def size_text(nbytes):
         return f"{digits[0]}.{digits[1:3]}e+{len(digits) - 1:02d} GiB"
     if nbytes >= GIB:
         return f"{nbytes / GIB:.1f} GiB"
-    return f"{nbytes / 2 ** 20:.0f} MiB"
+    if nbytes >= 2 ** 20:
+        return f"{nbytes / 2 ** 20:.0f} MiB"
+    if nbytes >= 1024:
+        return f"{nbytes / 1024:.0f} KiB"
+    return f"{int(nbytes)} bytes"
 
 
 def require(nbytes, source, what, fix, available=None):
