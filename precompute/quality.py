@@ -327,7 +327,7 @@ def sparse_warnings(q):
 
 def format_report(q):
     """Human-readable lines of a report dict."""
-    lines = []
+    lines = [f"  solver: {q['solver']}"] if q.get("solver") else []
     for name in ("exact", "truncated", "stored"):
         part = q.get(name)
         if not part:
