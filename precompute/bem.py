@@ -40,10 +40,11 @@ import time
 import numpy as np
 import scipy.linalg
 
+from precompute import memory
 from precompute.cagetables import bounding_box, check_cage_3d, check_points, check_polygon
 from precompute.errors import InputError
 from precompute.green import green_2d, green_3d
-from precompute.harmonic import _outside_extension, available_memory
+from precompute.harmonic import _outside_extension
 from precompute.progress import iter_chunks
 
 __all__ = ["DEFAULT_REFINE", "DEFAULT_REFINE_2D", "bem_2d", "bem_3d", "bem_memory_estimate",
@@ -140,7 +141,7 @@ def _check_refine(refine):
 
 
 def _check_memory(n_points, m, n_ref, n_sub, refine, memory_limit, per_round):
-    limit = available_memory() if memory_limit is None else int(memory_limit)
+    limit = memory.available_memory() if memory_limit is None else int(memory_limit)
     need = bem_memory_estimate(n_points, m, n_ref, n_sub)
     if need > limit:
         fits = refine
@@ -149,13 +150,12 @@ def _check_memory(n_points, m, n_ref, n_sub, refine, memory_limit, per_round):
                 n_sub // per_round ** (refine - fits + 1)) > limit:
             fits -= 1
         fits -= 1
-        gib = 2.0 ** 30
         advice = (f"use --refine {fits} or less" if fits >= 0 else
                   "use fewer points (or --solver grid)")
         raise InputError(
             f"--refine {refine}: a boundary-element solve with {n_sub} sub-faces, {m} cage "
-            f"vertices and {n_points} points needs about {need / gib:.1f} GiB but "
-            f"{limit / gib:.1f} GiB is available; {advice}")
+            f"vertices and {n_points} points needs about {memory.size_text(need)} but "
+            f"{memory.size_text(limit)} is available; {advice}")
     return need, limit
 
 

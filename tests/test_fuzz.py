@@ -374,15 +374,16 @@ def test_pose_reader(tmp_path, body, as_npz, ops):
 
 
 @fuzz(60)
-@given(flag=st.sampled_from(["--grid", "--sparse", "--threads"]), value=NUMBER,
+@given(flag=st.sampled_from(["--grid", "--sparse", "--threads", "--refine"]), value=NUMBER,
        image=st.booleans())
 def test_weights_options(tmp_path, capsys, pair, flag, value, image):
     from badinput import write_image_pair
 
     model, cage = write_image_pair(tmp_path) if image else pair
     out = tmp_path / "w.npz"
-    code, _ = cli(["weights", model, cage, "-m", "mvc", "-o", out, "--quiet",
-                   f"{flag}={value}"], capsys)
+    method = ["-m", "harmonic", "--solver", "bem"] if flag == "--refine" else ["-m", "mvc"]
+    code, _ = cli(["weights", model, cage, *method, "-o", out, "--quiet", f"{flag}={value}"],
+                  capsys)
     if code == 0:
         w = io.load_weights(out)
         assert np.isfinite(w.dense_vertex_weights()).all()
