@@ -53,6 +53,33 @@ def sparsify(dense, k):
     return index.astype(np.int32), value
 
 
+def bind_memory_estimate(n, m, f=0, itemsize=4, sparse=None, method="mvc"):
+    """Peak bytes of ``bind`` (Python integers: exact for any size).
+
+    Dense: the float64 coordinates and their stored copy. Sparse (streamed): the stored
+    N x K pairs, Green's face weights, a few chunks of dense rows in flight, and for
+    harmonic coordinates the dense solution they are cut from.
+
+    Parameters
+    ----------
+    n, m, f : points, cage vertices, cage faces with face weights (Green; else 0)
+    itemsize : bytes of the stored dtype
+    sparse : int or None, K
+    method : str
+    """
+    if not sparse:
+        return (8 + itemsize) * n * (m + f)
+    kept = n * min(m, sparse) * (4 + itemsize) + n * f * itemsize
+    in_flight = 4 * min(STREAM_BYTES, 8 * n * (m + f))  # a chunk, its cut and its copies
+    return kept + in_flight + (8 * n * m if method == "harmonic" else 0)
+
+
+def weights_file_size(n, m, f, dim, itemsize, sparse=None, model_faces=0):
+    """Bytes of the weights file ``bind`` gives (arrays only; meta is small)."""
+    vertex = n * min(m, sparse) * (4 + itemsize) if sparse else n * m * itemsize
+    return vertex + n * f * itemsize + 8 * n * dim + 12 * model_faces + 8 * m * dim + 12 * f
+
+
 def inside_mask(points, cage_vertices, cage_faces):
     """(N,) bool: generalized winding number > 0.5 (either polygon orientation in 2D)."""
     from . import winding
