@@ -99,6 +99,9 @@ def build_parser():
                    "the weights were computed for)")
     p.add_argument("--influences", type=int, default=8, metavar="K",
                    help="weights kept per point, stored in sets of 4 (default 8)")
+    p.add_argument("--plain", action="store_true",
+                   help="keep the K largest weights renormalised, without restoring linear "
+                   "precision (by default it is restored with non-negative weights)")
     p.add_argument("--poses", default=None, metavar="POSES",
                    help="keyframes saved by the viewer window (Ctrl+K, .npz or .json): an "
                    "animation with linear translation keys (Green: morph targets)")
@@ -400,7 +403,8 @@ def cmd_export(args):
         else:
             poses, times = np.stack(sequence.poses), np.asarray(sequence.times)
     report = export_gltf(args.output, w, faces=faces, influences=args.influences,
-                         times=times, poses=poses, with_cage=args.with_cage, image=image)
+                         times=times, poses=poses, with_cage=args.with_cage, image=image,
+                         positive=not args.plain)
     what = f"skin, {w.n_cage} joints" if report.kind == "skin" else "morph targets"
     _say(args, f"wrote {args.output}: {w.method} {w.dim}D, {w.n_points} points, {what}",
          *report.lines())

@@ -39,6 +39,7 @@ __all__ = [
     "image_plane",
     "influence_error",
     "plain_influences",
+    "skin_influences",
 ]
 
 DEFAULT_INFLUENCES = 8
@@ -59,27 +60,40 @@ class ExportReport:
     path : Path
     kind : str, "skin" or "morph"
     influences : int, K actually used (at most the cage's vertex count)
+    correction : str, "positive" (the top K with partition of unity and linear precision
+        restored by non-negative weights) or "plain" (the top K renormalised)
     rest_error : float, max |LBS at the rest pose - dense| / diagonal
     move_error : dict, {"max", "mean"} |LBS - dense| / diagonal over ``group_moves``
+    unreproduced : (U,) int64, the points whose row no non-negative K-subset reproduces
+        (``positive`` only); they keep non-negative weights summing to 1 whose point is
+        the nearest their support reaches, so they are not exact under affine motions
     frames : int, keyframes (skin) or morph targets written
     """
 
     path: Path
     kind: str
     influences: int = 0
+    correction: str = ""
     rest_error: float = 0.0
     move_error: dict = field(default_factory=dict)
+    unreproduced: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     frames: int = 0
 
     def lines(self):
         """Human-readable summary lines."""
         out = []
         if self.kind == "skin":
-            out.append(f"  skin: {self.influences} influences per point; vs the dense "
-                       f"weights: rest {self.rest_error:.2e}, cage groups moved by 5 % of "
+            out.append(f"  skin: {self.influences} influences per point ({self.correction}); "
+                       f"vs the dense weights: rest {self.rest_error:.2e}, cage groups moved by 5 % of "
                        f"the diagonal max "
                        f"{self.move_error['max']:.2e} mean {self.move_error['mean']:.2e} "
                        "(of the model's diagonal)")
+            if len(self.unreproduced):
+                shown = ", ".join(str(i) for i in self.unreproduced[:10])
+                more = ", ..." if len(self.unreproduced) > 10 else ""
+                out.append(f"  {len(self.unreproduced)} points have no non-negative "
+                           f"{self.influences}-weight subset that reproduces them (points "
+                           f"{shown}{more}); they keep the nearest non-negative weights")
         else:
             out.append(f"  morph targets: {self.frames} frames baked from the dense weights")
         return out
@@ -115,6 +129,49 @@ def plain_influences(dense: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]
     # partition of unity puts a positive weight in every row, and argpartition keeps it
     value /= value.sum(axis=1, keepdims=True)
     return index.astype(np.int64), value
+
+
+def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.ndarray,
+                    k: int, *, positive: bool = True
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The K influences per point a glTF skin stores: non-negative, summing to 1.
+
+    Parameters
+    ----------
+    dense : (N, M) float64, the full vertex weights
+    cage_vertices : (M, dim) float64
+    points : (N, dim) float64, the rest positions
+    k : int, influences per point (at most M are kept)
+    positive : bool
+        True: a support of K vertices (the largest weights, or vertices whose hull holds
+        the point) with partition of unity and linear precision restored by the nearest
+        non-negative weights (``precompute.correction.top_k``), so affine motions of the
+        whole cage stay exact; False: the K largest renormalised (``plain_influences``).
+
+    Returns
+    -------
+    index : (N, k) int64
+    value : (N, k) float64
+    unreproduced : (N,) bool, rows no non-negative k-subset reproduces (all False when
+        ``positive`` is False, which does not try)
+
+    Examples
+    --------
+    >>> square = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> index, value, bad = skin_influences(np.full((1, 4), 0.25), square, [[0.2, 0.5]], 3)
+    >>> (value @ square[index[0]]).round(12).tolist(), bad.tolist()
+    ([[0.2, 0.5]], [False])
+    """
+    dense = np.asarray(dense, dtype=np.float64)
+    k = int(min(k, dense.shape[1]))
+    if not positive:
+        index, value = plain_influences(dense, k)
+        return index, value, np.zeros(len(dense), bool)
+    from .correction import top_k
+
+    index, value, unreproduced = top_k(dense, np.asarray(cage_vertices, np.float64),
+                                       np.asarray(points, np.float64), k, positive=True)
+    return index.astype(np.int64), value, unreproduced
 
 
 def group_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
@@ -360,7 +417,7 @@ def _cage_edges(w):
 def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
                 influences: int = DEFAULT_INFLUENCES, times: np.ndarray | None = None,
                 poses: np.ndarray | None = None, with_cage: bool = False,
-                image: np.ndarray | None = None) -> ExportReport:
+                image: np.ndarray | None = None, positive: bool = True) -> ExportReport:
     """Write the rig of a weights file as ``.glb`` (binary) or ``.gltf`` (embedded JSON).
 
     Parameters
@@ -376,6 +433,7 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
         per pose (sample them at the frame rate wanted).
     with_cage : bool, also write the cage as a line mesh moved like the model
     image : (H, W, 4) uint8, 2D only: the image to embed as the texture
+    positive : bool, how the K influences are chosen (``skin_influences``)
 
     Returns
     -------
@@ -505,8 +563,10 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
     else:
         dense = w.dense_vertex_weights()
         k = int(min(influences, w.n_cage))
-        index, value = plain_influences(dense, k)
-        report.influences = k
+        index, value, unreproduced = skin_influences(dense, w.cage_vertices, w.points, k,
+                                                     positive=positive)
+        report.influences, report.correction = k, "positive" if positive else "plain"
+        report.unreproduced = np.flatnonzero(unreproduced)
         rest = influence_error(dense, index, value, points, rest_cage, rest_cage, size)
         report.rest_error = float(rest.max())
         moved = np.concatenate([

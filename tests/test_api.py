@@ -92,3 +92,36 @@ def test_coordinates_from_arrays_match_a_bound_cage():
     np.testing.assert_allclose(w.vertex_weights, vw, atol=1e-15)
     np.testing.assert_allclose(cd.deform(w, square), points, atol=1e-12)
     assert fw is None
+
+
+NO_GL = "import sys\nfor name in ('moderngl', 'glfw', 'glcontext'):\n    sys.modules[name] = None\n"
+
+
+def test_the_core_works_without_the_gl_extra(tmp_path):
+    """With moderngl and glfw absent: binding, deforming, exporting (with the window's
+    keyframes) work; cage-viewer says which extra to install; rendering raises."""
+    for name in ("model.obj", "cage.obj"):
+        shutil.copy(ROOT / "assets" / "demo" / name, tmp_path / name)
+    code = NO_GL + (
+        "import numpy as np, cagedeform as cd\n"
+        "from precompute.cli import main\n"
+        "from viewer.anim import PoseSequence\n"
+        "from viewer.cli import main as viewer_main\n"
+        "v, f = cd.load_mesh('model.obj'); cage = cd.load_cage('cage.obj')\n"
+        "w = cd.bind('mvc', v, cage); w.model_faces = f.astype(np.int32)\n"
+        "cd.save_weights('W.npz', w)\n"
+        "assert cd.deform(w, cage.vertices).shape == v.shape\n"
+        "PoseSequence([cage.vertices, cage.vertices * 1.1]).save('keys.npz')\n"
+        "assert main(['export', 'W.npz', '-o', 'rig.glb', '--poses', 'keys.npz']) == 0\n"
+        "assert viewer_main(['render', 'model.obj', 'W.npz', '-o', 'x.png']) == 1\n"
+        "try:\n"
+        "    cd.render_model(w, f)\n"
+        "except ModuleNotFoundError as err:\n"
+        "    print('raised', err.name)\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert out.returncode == 0, out.stderr
+    assert "raised moderngl" in out.stdout
+    assert "pip install 'cagedeform[gl]'" in out.stderr and "Traceback" not in out.stderr
+    assert (tmp_path / "rig.glb").read_bytes()[:4] == b"glTF"
+    assert not (tmp_path / "x.png").exists()

@@ -117,26 +117,41 @@ def fifty_k():
     return w
 
 
-def test_eight_influences_follow_the_dense_weights_under_group_moves(fifty_k, tmp_path):
+def _skinned_at(g, cage):
+    for i, v in enumerate(cage):
+        g.json["nodes"][g.node(f"cage_{i}")]["translation"] = v.tolist()
+    return g.skinned_positions("model")
+
+
+@pytest.mark.parametrize("positive", [False, True])
+def test_eight_influences_under_group_moves_and_affine_motion(fifty_k, tmp_path, positive):
     path = tmp_path / "rig.glb"
-    report = export_gltf(path, fifty_k, influences=8)
+    report = export_gltf(path, fifty_k, influences=8, positive=positive)
+    assert report.correction == ("positive" if positive else "plain")
+    assert len(report.unreproduced) == 0  # harmonic weights are positive: a subset exists
     g = Gltf(path)
     size = _diag(fifty_k.points)
-    worst = 0.0
-    for cage in group_moves(fifty_k.cage_vertices, 0.05, size):
-        dense = deform(fifty_k, cage)
-        joints = [g.node(f"cage_{i}") for i in range(fifty_k.n_cage)]
-        for j, v in zip(joints, cage):
-            g.json["nodes"][j]["translation"] = v.tolist()
-        worst = max(worst, float(np.linalg.norm(g.skinned_positions("model") - dense,
-                                                axis=1).max()) / size)
+    worst = max(float(np.linalg.norm(_skinned_at(g, cage) - deform(fifty_k, cage),
+                                     axis=1).max()) / size
+                for cage in group_moves(fifty_k.cage_vertices, 0.05, size))
     # the report's own measure of the same moves is what the file read back does
     assert report.move_error["max"] == pytest.approx(worst, rel=1e-3, abs=1e-6)
-    # renormalised top-K moves a point by at most twice its dropped weight times the
-    # largest joint move
     dense = fifty_k.vertex_weights
-    dropped = 1.0 - np.sort(dense, axis=1)[:, -8:].sum(axis=1)
-    assert 0 < worst <= 2 * 0.05 * dropped.max() * 1.001
+    if not positive:
+        # renormalised top-K moves a point by at most twice its dropped weight times the
+        # largest joint move
+        dropped = 1.0 - np.sort(dense, axis=1)[:, -8:].sum(axis=1)
+        assert 0 < worst <= 2 * 0.05 * dropped.max() * 1.001
+    # a rotation, scaling and translation of the whole cage: exact once linear precision
+    # is restored, off by what the dropped weights carried when not
+    c, s = np.cos(0.4), np.sin(0.4)
+    affine = fifty_k.cage_vertices @ (1.3 * np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])).T
+    affine += [0.2, -0.1, 0.3]
+    err = np.linalg.norm(_skinned_at(g, affine) - deform(fifty_k, affine), axis=1).max()
+    if positive:
+        assert err <= 1e-5 * size
+    else:
+        assert err > 1e-3 * size
 
 
 def test_green_poses_become_morph_targets(tmp_path):
@@ -187,7 +202,7 @@ def test_2d_image_is_a_textured_skinned_plane(image_weights, tmp_path):
     # inside the convex polygon MVC is positive: K = M keeps it whole
     inside = inside_mask(w.points, w.cage_vertices, None)
     path = tmp_path / "img.glb"
-    export_gltf(path, w, influences=w.n_cage, image=image, with_cage=True)
+    report = export_gltf(path, w, influences=w.n_cage, image=image, with_cage=True)
     g = Gltf(path)
     plane = image_plane(w.points, w.meta["image_size"])
     assert np.abs(g.skinned_positions("model") - plane).max() <= 1e-5 * _diag(plane)
@@ -198,6 +213,11 @@ def test_2d_image_is_a_textured_skinned_plane(image_weights, tmp_path):
     expected = image_plane(deform(w, moved), w.meta["image_size"])
     err = np.abs(g.skinned_positions("model") - expected)[inside]
     assert err.max() <= 1e-5 * _diag(plane)
+    # no non-negative weights reproduce a grid point outside the polygon's hull (the
+    # image's corners); the report names them
+    hull_outside = ~inside_mask(w.points, w.cage_vertices, None)
+    assert report.unreproduced.size and hull_outside[report.unreproduced].all()
+    assert 0 in report.unreproduced and len(w.points) - 1 in report.unreproduced
     uv = g.accessor(g.primitive("model")["attributes"]["TEXCOORD_0"])
     np.testing.assert_allclose(uv, w.points / w.meta["image_size"], atol=1e-6)
     png = g.view_bytes(g.json["images"][0]["bufferView"])
@@ -238,10 +258,10 @@ def test_cli_export(small, tmp_path, capsys):
 
     PoseSequence(poses, times).save(tmp_path / "keys.json")
     code = main(["export", str(tmp_path / "W.npz"), "-o", str(tmp_path / "rig.glb"),
-                 "--poses", str(tmp_path / "keys.json"), "--influences", "4"])
+                 "--poses", str(tmp_path / "keys.json"), "--influences", "4", "--plain"])
     assert code == 0
     out = capsys.readouterr().out
-    assert "4 influences" in out and "12 joints" in out
+    assert "4 influences per point (plain)" in out and "12 joints" in out
     g = Gltf(tmp_path / "rig.glb")
     assert len(g.json["animations"][0]["channels"]) == small.n_cage
     np.testing.assert_allclose(g.accessor(g.json["animations"][0]["samplers"][0]["input"])[:, 0],

@@ -14,6 +14,7 @@ weights the model is the image they were computed for, the cage a polygon file, 
 output the image warped, at its own size, transparent where the warp does not reach.
 """
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -137,13 +138,24 @@ def add_view_parser(sub):
     p.set_defaults(run=cmd_view)
 
 
-def main(argv=None):
-    """Run the command line; return the exit code (0 success, 2 bad input, 1 GL failure)."""
-    from .shaders import ShaderError
+GL_MODULES = ("moderngl", "glfw", "glcontext")
 
+
+def main(argv=None):
+    """Run the command line; return the exit code (0 success, 2 bad input, 1 GL failure or
+    the GL extra not installed)."""
     args = build_parser().parse_args(argv)
-    return run_command(args, "use sparse weights (`precompute weights ... --sparse 16`) or "
-                       "fewer points", failures=(ShaderError,))
+    try:
+        from .shaders import ShaderError
+
+        return run_command(args, "use sparse weights (`precompute weights ... --sparse 16`) "
+                           "or fewer points", failures=(ShaderError,))
+    except ModuleNotFoundError as err:
+        if err.name not in GL_MODULES:
+            raise
+        print(f"error: cage-viewer needs {err.name}, which is not installed; install the GL "
+              "extra: pip install 'cagedeform[gl]'", file=sys.stderr)
+        return 1
 
 
 def parse_size(text):

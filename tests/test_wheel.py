@@ -1,0 +1,91 @@
+"""The built wheel, installed (not editable) into a fresh virtual environment, runs the
+command lines from site-packages: entry points, shaders, numba's cache, the API.
+
+The wheel is built once per session. The fresh environment gets the wheel alone; its
+dependencies are seen through a ``.pth`` file naming this environment's site-packages
+(installing numba, scipy and the rest again would not test the wheel any better), and the
+test checks that every requirement the wheel declares is importable there.
+"""
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, missing
+
+
+def _run(cmd, cwd, timeout=300, env=None):
+    out = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                         env=env)
+    assert out.returncode == 0, f"{cmd}: {out.stderr[-2000:]}"
+    return out.stdout
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(bin folder, site-packages) of a fresh venv holding the wheel built from ROOT."""
+    try:
+        import hatchling  # noqa: F401  the build backend, for an offline build
+    except ImportError:
+        missing("hatchling is not installed (pip install '.[test]')")
+    base = tmp_path_factory.mktemp("wheel")
+    source = base / "source"
+    # build from a copy, so the checkout's own build outputs are neither used nor made
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "__pycache__", "out", "dist", "build", "*.egg-info", "node_modules"))
+    _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+          "-w", str(base / "dist"), str(source)], base)
+    (wheel,) = (base / "dist").glob("cagedeform-*.whl")
+    env_dir = base / "venv"
+    venv.EnvBuilder(with_pip=False).create(env_dir)
+    python = env_dir / "bin" / "python"
+    _run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+          str(wheel)], base)
+    site = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                      "['purelib'])"], base).strip())
+    (site / "_dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    return env_dir / "bin", site
+
+
+def test_wheel_holds_the_packages_and_their_requirements_import(installed, tmp_path):
+    bin_dir, site = installed
+    code = ("import importlib.metadata as m, re, precompute, viewer, cagedeform\n"
+            "from viewer.shaders import shader_root\n"
+            "print(precompute.__file__); print(viewer.__file__); print(cagedeform.__file__)\n"
+            "print(shader_root())\n"
+            "for req in m.requires('cagedeform'):\n"
+            "    if 'extra ==' not in req or '\"gl\"' in req:\n"
+            "        m.distribution(re.split(r'[ <>=!~;\\[]', req)[0])\n")
+    lines = _run([str(bin_dir / "python"), "-c", code], tmp_path).split()
+    for path in lines[:4]:
+        assert Path(path).is_relative_to(site), path
+    assert (Path(lines[3]) / "deform.vert").is_file()
+
+
+def test_command_lines_run_from_site_packages(installed, tmp_path):
+    """The three commands from the installed entry points, in a folder outside the
+    checkout (``--plain`` export: the influences' choice is tested elsewhere; here what
+    counts is that the command runs from site-packages)."""
+    bin_dir, site = installed
+    for name in ("model.obj", "cage.obj", "cage_bent.obj"):
+        shutil.copy(ROOT / "assets" / "demo" / name, tmp_path / name)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    pre, view = str(bin_dir / "cage-precompute"), str(bin_dir / "cage-viewer")
+    _run([pre, "weights", "model.obj", "cage.obj", "-m", "mvc", "-o", "W.npz", "--quiet"],
+         tmp_path, env=env)
+    assert "mvc" in _run([pre, "info", "W.npz"], tmp_path, env=env)
+    assert "8 influences" in _run([pre, "export", "W.npz", "-o", "rig.glb", "--plain"],
+                                  tmp_path, env=env)
+    assert (tmp_path / "rig.glb").read_bytes()[:4] == b"glTF"
+    # numba cached the kernels beside the installed sources
+    assert list((site / "precompute" / "__pycache__").glob("*.nbi"))
+    _run([view, "render", "model.obj", "W.npz", "--cage", "cage_bent.obj", "-o", "bent.png",
+          "--size", "160x120"], tmp_path, env=env)
+    from PIL import Image
+
+    with Image.open(tmp_path / "bent.png") as img:
+        assert img.size == (160, 120)
