@@ -68,24 +68,25 @@ def test_wheel_holds_the_packages_and_their_requirements_import(installed, tmp_p
 
 def test_command_lines_run_from_site_packages(installed, tmp_path):
     """The three commands from the installed entry points, in a folder outside the
-    checkout (``--plain`` export: the influences' choice is tested elsewhere; here what
-    counts is that the command runs from site-packages)."""
+    checkout, on the 2D demo (its kernels compile in about half the time of the 3D ones,
+    and numba compiles everything afresh for an installed copy)."""
     bin_dir, site = installed
-    for name in ("model.obj", "cage.obj", "cage_bent.obj"):
+    for name in ("checker.png", "polygon.txt", "polygon_bent.txt"):
         shutil.copy(ROOT / "assets" / "demo" / name, tmp_path / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
     pre, view = str(bin_dir / "cage-precompute"), str(bin_dir / "cage-viewer")
-    _run([pre, "weights", "model.obj", "cage.obj", "-m", "mvc", "-o", "W.npz", "--quiet"],
-         tmp_path, env=env)
+    _run([pre, "weights", "checker.png", "polygon.txt", "-m", "mvc", "--grid", "32", "-o",
+          "W.npz", "--quiet"], tmp_path, timeout=600, env=env)
     assert "mvc" in _run([pre, "info", "W.npz"], tmp_path, env=env)
+    # --plain: the constrained choice compiles kernels of its own and is tested elsewhere
     assert "8 influences" in _run([pre, "export", "W.npz", "-o", "rig.glb", "--plain"],
-                                  tmp_path, env=env)
+                                  tmp_path, timeout=600, env=env)
     assert (tmp_path / "rig.glb").read_bytes()[:4] == b"glTF"
     # numba cached the kernels beside the installed sources
     assert list((site / "precompute" / "__pycache__").glob("*.nbi"))
-    _run([view, "render", "model.obj", "W.npz", "--cage", "cage_bent.obj", "-o", "bent.png",
-          "--size", "160x120"], tmp_path, env=env)
+    _run([view, "render", "checker.png", "W.npz", "--cage", "polygon_bent.txt", "-o",
+          "bent.png"], tmp_path, env=env)
     from PIL import Image
 
-    with Image.open(tmp_path / "bent.png") as img:
-        assert img.size == (160, 120)
+    with Image.open(tmp_path / "bent.png") as img, Image.open(tmp_path / "checker.png") as src:
+        assert img.size == src.size

@@ -239,13 +239,7 @@ def cmd_render(args):
                                path=args.path, memory_limit=memory)
     io.save_image(out, image)
     if args.verbose:
-        print(f"renderer: {info['renderer']} ({info['gl_version']})")
-        print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
-              f"{'sparse' if w.sparse else 'dense'} weights, "
-              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
-        print(f"deformation path: {info['path_reason']}")
-        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f}"
-              f" ms (positions + normals), drawing {info['render_s'] * 1e3:.1f} ms")
+        _print_details(w, info, "points", "cage vertices", " (positions + normals)")
         print(f"camera: {info['camera']}")
     if not args.quiet:
         print(f"wrote {out} ({size[0]}x{size[1]}, deformed by the {info['path']} path)")
@@ -279,17 +273,22 @@ def render_image(args, w, out, memory):
                              path=args.path, memory_limit=memory)
     io.save_image(out, rgba)
     if args.verbose:
-        print(f"renderer: {info['renderer']} ({info['gl_version']})")
-        print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
-              f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
-              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
-        print(f"deformation path: {info['path_reason']}")
-        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
-              f"ms, drawing {info['render_s'] * 1e3:.1f} ms")
+        _print_details(w, info, "grid points", "polygon vertices", "")
     if not args.quiet:
         print(f"wrote {out} ({size[0]}x{size[1]}, the grid deformed by the {info['path']} "
               "path)")
     return 0
+
+
+def _print_details(w, info, points, vertices, deformation):
+    """``render --verbose``: the renderer, the sizes, the path picked and the timings."""
+    print(f"renderer: {info['renderer']} ({info['gl_version']})")
+    print(f"{points}: {w.n_points:,}, {vertices}: {w.n_cage}, method: {w.method}, "
+          f"{'sparse' if w.sparse else 'dense'} weights, "
+          f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+    print(f"deformation path: {info['path_reason']}")
+    print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
+          f"ms{deformation}, drawing {info['render_s'] * 1e3:.1f} ms")
 
 
 def cmd_view(args):
