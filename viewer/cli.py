@@ -23,7 +23,7 @@ from precompute import __version__
 from precompute.cli import run_command
 from precompute.errors import InputError
 
-from .camera import CAMERA_HELP
+from .camera import CAMERA_HELP, FRAME_CHOICES, FRAME_HELP, UP_CHOICES, UP_HELP
 
 DEFAULT_SIZE = (800, 800)
 EPILOG = """examples:
@@ -33,6 +33,8 @@ EPILOG = """examples:
   cage-viewer render assets/demo/model.obj W.npz --color weights:0 --size 512x512 -o w0.png
   cage-viewer render assets/demo/checker.png W2.npz --cage assets/demo/polygon_bent.txt \
       --background 255,255,255 -o warped.png
+  cage-viewer render assets/demo/model.obj W.npz --poses out/model_poses.npz --fps 24 \
+      -o anim.mp4
 """
 
 
@@ -58,7 +60,13 @@ def build_parser():
     p.add_argument("--cage", default=None, metavar="DEFORMED_CAGE",
                    help="the cage moved (same vertices, same order; in 2D a polygon .txt); "
                    "default: the rest cage")
-    p.add_argument("-o", "--output", required=True, help="image to write (.png)")
+    p.add_argument("-o", "--output", required=True,
+                   help="image to write (.png); with --poses the animation (.mp4 or .gif)")
+    p.add_argument("--poses", default=None, metavar="FILE",
+                   help="render the playback of these keyframes (the .npz or .json the "
+                   "window's Ctrl+K writes) as an animation instead of one pose")
+    p.add_argument("--fps", type=float, default=24.0,
+                   help="frames per second of the --poses animation (default 24)")
     p.add_argument("--size", default=None, metavar="WxH",
                    help=f"image size in pixels (default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}; "
                    "2D: the image's own size)")
@@ -66,14 +74,19 @@ def build_parser():
                    help="2D: the colour (0..255) where the warped image does not reach "
                    "(default transparent)")
     p.add_argument("--color", default=None, metavar="weights:I",
-                   help="colour the surface by the weight of cage vertex I (viridis for "
-                   "w >= 0, a red ramp for negative weights)")
+                   help="colour the surface by the weight of cage vertex I: a diverging map "
+                   "on the symmetric scale +-max|w|, grey at 0, orange for w > 0, blue for "
+                   "w < 0, with a colour bar")
+    p.add_argument("--no-colorbar", action="store_true",
+                   help="leave the colour bar of --color out of the picture")
     p.add_argument("--camera", default=None, metavar="SPEC", help=CAMERA_HELP)
+    add_camera_options(p)
     p.add_argument("--show-cage", action="store_true",
                    help="draw the (deformed) cage's edges and vertices over the model")
     p.add_argument("--samples", type=int, default=4, metavar="S",
-                   help="multisample anti-aliasing samples of a 3D render (0 for none; "
-                   "default 4); a 2D warp samples once per pixel centre, as the CPU warp")
+                   help="multisample anti-aliasing samples of a 3D render: 0 for none or a "
+                   "power of two up to the GPU's GL_MAX_SAMPLES (default 4); a 2D warp "
+                   "samples once per pixel centre, as the CPU warp")
     p.add_argument("--path", choices=["auto", "shader", "cpu"], default="auto",
                    help="where positions are computed: the vertex shader, the CPU, or "
                    "auto (default: the shader on a GPU; on a software rasteriser the faster "
@@ -120,17 +133,19 @@ def add_view_parser(sub):
                    help="keyframes (.npz or .json): loaded at start if the file exists, "
                    "written by Ctrl+K (default: OUT_DIR/MODEL_poses.npz)")
     p.add_argument("--out-dir", default=None, metavar="DIR",
-                   help="where saves, screenshots and exports go (default: the model's folder)")
+                   help="where saves, screenshots and exports go (default: the current folder)")
     p.add_argument("--format", choices=["obj", "ply"], default="obj",
                    help="file format of the deformed model Ctrl+S writes (default obj; 3D "
                    "only: in 2D it writes a PNG and the polygon .txt)")
     p.add_argument("--size", default=None, metavar="WxH",
                    help="window size (default 1024x768)")
     p.add_argument("--camera", default=None, metavar="SPEC", help=CAMERA_HELP)
+    add_camera_options(p)
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second of exported playback (default 24)")
     p.add_argument("--samples", type=int, default=4, metavar="S",
-                   help="multisample anti-aliasing samples (0 for none; default 4)")
+                   help="multisample anti-aliasing samples: 0 for none or a power of two up to "
+                   "the GPU's GL_MAX_SAMPLES (default 4)")
     p.add_argument("--path", choices=["auto", "shader", "cpu"], default="auto",
                    help="where positions are computed (as for render)")
     p.add_argument("--gpu-memory", type=float, default=None, metavar="GIB",
@@ -138,6 +153,11 @@ def add_view_parser(sub):
     p.add_argument("--no-panel", action="store_true",
                    help="start with the panel hidden (F2 shows it; every control has a key)")
     p.set_defaults(run=cmd_view)
+
+
+def add_camera_options(p):
+    p.add_argument("--up", choices=UP_CHOICES, default="auto", help=UP_HELP)
+    p.add_argument("--frame", choices=FRAME_CHOICES, default="deformed", help=FRAME_HELP)
 
 
 GL_MODULES = ("moderngl", "glfw", "glcontext", "imgui_bundle")
@@ -200,29 +220,68 @@ def parse_background(text):
     return values + (255,) * (4 - len(values))
 
 
+def check_output(args):
+    """``-o`` as a Path: a .png, or with ``--poses`` an animation (.mp4, .gif)."""
+    from .video import check_output as check_animation
+
+    out = Path(args.output)
+    if args.poses is not None:
+        return check_animation(out)
+    if out.suffix.lower() != ".png":
+        raise InputError(f"-o {out}: the image is written as PNG; name it *.png (an "
+                         "animation, .mp4 or .gif, needs --poses)")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    return out
+
+
+def load_sequence(args, w):
+    """The keyframes of ``--poses`` for the cage of ``w``, or None."""
+    from .anim import PoseSequence
+
+    if args.poses is None:
+        return None
+    if args.cage is not None:
+        raise InputError("--cage: give either one pose (--cage) or keyframes (--poses)")
+    if not args.fps > 0:
+        raise InputError(f"--fps {args.fps}: give a positive number of frames per second")
+    sequence = PoseSequence.load(args.poses, w.cage_vertices)
+    if len(sequence) < 2:
+        raise InputError(f"{args.poses}: holds one keyframe; an animation needs two or more")
+    return sequence
+
+
+def write_output(out, fps, sequence, still, animate):
+    """Write ``-o``: the PNG of ``still() -> (image, info)`` or, with keyframes, the
+    animation ``animate() -> info`` writes. Returns (info, what was written, in words)."""
+    from precompute import io
+
+    if sequence is None:
+        image, info = still()
+        io.save_image(out, image)
+        return info, "one frame"
+    info = animate()
+    return info, f"{info['frames']} frames at {fps:g} fps"
+
+
 def cmd_render(args):
     from precompute import io
 
     from .camera import parse_camera
     from .deformer import MEMORY_LIMIT
-    from .picture import render_model
+    from .picture import animate_model, render_model
 
-    out = Path(args.output)
-    if out.suffix.lower() != ".png":
-        raise InputError(f"-o {out}: the image is written as PNG; name it *.png")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"-o {out}: folder {out.parent} does not exist")
+    out = check_output(args)
     size = parse_size(args.size)
     vertex = parse_color(args.color)
-    if args.samples < 0:
-        raise InputError(f"--samples {args.samples}: give 0 (none) or more")
     if args.gpu_memory is not None and not args.gpu_memory > 0:
         raise InputError(f"--gpu-memory {args.gpu_memory}: give a positive number of GiB")
     memory = MEMORY_LIMIT if args.gpu_memory is None else int(args.gpu_memory * 2**30)
 
     w = io.load_weights(args.weights)
+    sequence = load_sequence(args, w)
     if w.dim == 2:
-        return render_image(args, w, out, memory)
+        return render_image(args, w, out, memory, sequence)
     if args.background is not None:
         raise InputError("--background: sets the colour around a 2D image warp; 3D renders "
                          "have a white background")
@@ -236,27 +295,34 @@ def cmd_render(args):
                                    dtype=np.int64)
         cage = io.load_deformed_cage(args.cage, w.cage_vertices, raw_to_welded)
     camera = parse_camera(args.camera) if args.camera is not None else None
-    image, info = render_model(w, faces, cage, size=size, camera=camera, color_vertex=vertex,
-                               show_cage=args.show_cage, samples=args.samples,
-                               path=args.path, memory_limit=memory)
-    io.save_image(out, image)
+    options = dict(size=size, camera=camera, color_vertex=vertex, show_cage=args.show_cage,
+                   samples=args.samples, path=args.path, memory_limit=memory, up=args.up,
+                   frame=args.frame, colorbar=not args.no_colorbar)
+    info, what = write_output(out, args.fps, sequence,
+                              lambda: render_model(w, faces, cage, **options),
+                              lambda: animate_model(w, faces, sequence, out, fps=args.fps,
+                                                    **options))
     if args.verbose:
         _print_details(w, info, "points", "cage vertices", " (positions + normals)")
         print(f"camera: {info['camera']}")
     if not args.quiet:
-        print(f"wrote {out} ({size[0]}x{size[1]}, deformed by the {info['path']} path)")
+        print(f"wrote {out} ({size[0]}x{size[1]}, {what}, deformed by the {info['path']} "
+              "path)")
     return 0
 
 
-def render_image(args, w, out, memory):
-    """``render`` with 2D weights: the image warped by the moved polygon, on the GPU."""
+def render_image(args, w, out, memory, sequence):
+    """``render`` with 2D weights: the image warped by the moved polygon (or each pose of
+    ``sequence``, an animation), on the GPU."""
     from precompute import io
 
     from .image2d import check_image_matches
-    from .picture import render_warp
+    from .picture import animate_warp, render_warp
 
     for flag, given in (("--color", args.color is not None),
-                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage)):
+                        ("--no-colorbar", args.no_colorbar),
+                        ("--camera", args.camera is not None), ("--show-cage", args.show_cage),
+                        ("--up", args.up != "auto"), ("--frame", args.frame != "deformed")):
         if given:
             raise InputError(f"{flag}: applies to 3D models; {args.weights} holds 2D (image) "
                              "weights")
@@ -271,14 +337,16 @@ def render_image(args, w, out, memory):
     polygon = w.cage_vertices
     if args.cage is not None:
         polygon = io.load_deformed_cage(args.cage, w.cage_vertices, np.arange(w.n_cage))
-    rgba, info = render_warp(w, image, polygon, size=size, background=background,
-                             path=args.path, memory_limit=memory)
-    io.save_image(out, rgba)
+    options = dict(size=size, background=background, path=args.path, memory_limit=memory)
+    info, what = write_output(out, args.fps, sequence,
+                              lambda: render_warp(w, image, polygon, **options),
+                              lambda: animate_warp(w, image, sequence, out, fps=args.fps,
+                                                   **options))
     if args.verbose:
         _print_details(w, info, "grid points", "polygon vertices", "")
     if not args.quiet:
-        print(f"wrote {out} ({size[0]}x{size[1]}, the grid deformed by the {info['path']} "
-              "path)")
+        print(f"wrote {out} ({size[0]}x{size[1]}, {what}, the grid deformed by the "
+              f"{info['path']} path)")
     return 0
 
 
@@ -303,8 +371,6 @@ def cmd_view(args):
     from .window import ViewerWindow
 
     size = parse_size(args.size) if args.size else None
-    if args.samples < 0:
-        raise InputError(f"--samples {args.samples}: give 0 (none) or more")
     if not args.fps > 0:
         raise InputError(f"--fps {args.fps}: give a positive number of frames per second")
     if args.gpu_memory is not None and not args.gpu_memory > 0:
@@ -313,9 +379,11 @@ def cmd_view(args):
     if out_dir is not None and not out_dir.is_dir():
         raise InputError(f"--out-dir {out_dir}: no such folder; create it first")
     scene = load_scene(args.model, args.weights)
-    if args.camera is not None and scene.rest.shape[1] == 2:
-        raise InputError("--camera: applies to 3D models; a 2D view is panned and zoomed "
-                         "in the window (F fits the image)")
+    for flag, given in (("--camera", args.camera is not None), ("--up", args.up != "auto"),
+                        ("--frame", args.frame != "deformed")):
+        if given and scene.rest.shape[1] == 2:
+            raise InputError(f"{flag}: applies to 3D models; a 2D view is panned and zoomed "
+                             "in the window (F fits the image)")
     pose = None
     if args.cage is not None:
         pose = io.load_deformed_cage(args.cage, scene.rest, scene.raw_to_welded)
@@ -323,7 +391,8 @@ def cmd_view(args):
     options = Options(out_dir=out_dir, pose_file=args.pose_file, poses=args.poses,
                       mesh_format=args.format, fps=args.fps, samples=args.samples,
                       path=args.path, memory_limit=MEMORY_LIMIT if args.gpu_memory is None
-                      else int(args.gpu_memory * 2**30), panel=not args.no_panel)
+                      else int(args.gpu_memory * 2**30), up=args.up, frame=args.frame,
+                      panel=not args.no_panel)
     window = ViewerWindow(scene, **({"size": size} if size else {}), options=options,
                           pose=pose, camera=camera)
     try:

@@ -282,3 +282,7 @@ class Stage2D(context.GPUObjects):
         return (f"image {width}x{height}, grid {cols}x{rows} points;  polygon "
                 f"{e.n_vertices} vertices, {int(e.selected.sum())} selected;  zoom "
                 f"{self.navigator.zoom * 100:.0f}%")
+
+    def legend(self, method):
+        """No colour bar: an image shows its own colours."""
+        return None
