@@ -14,6 +14,7 @@ weights the model is the image they were computed for, the cage a polygon file, 
 output the image warped, at its own size, transparent where the warp does not reach.
 """
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -161,15 +162,26 @@ def add_camera_options(p):
     p.add_argument("--frame", choices=FRAME_CHOICES, default="deformed", help=FRAME_HELP)
 
 
-def main(argv=None):
-    """Run the command line; return the exit code (0 success, 2 bad input, 1 GL failure)."""
-    from .shaders import ShaderError
+GL_MODULES = ("moderngl", "glfw", "glcontext", "imgui_bundle")
 
+
+def main(argv=None):
+    """Run the command line; return the exit code (0 success, 2 bad input, 1 GL failure or
+    the GL extra not installed)."""
     args, code = parse(build_parser(), argv)
     if args is None:
         return code
-    return run_command(args, "use sparse weights (`cage-precompute weights ... --sparse 16`) or "
-                       "fewer points", failures=(ShaderError,))
+    try:
+        from .shaders import ShaderError
+
+        return run_command(args, "use sparse weights (`cage-precompute weights ... --sparse 16`) "
+                           "or fewer points", failures=(ShaderError,))
+    except ModuleNotFoundError as err:
+        if err.name not in GL_MODULES:
+            raise
+        print(f"error: cage-viewer needs {err.name}, which is not installed; install the GL "
+              "extra: pip install 'cagedeform[gl]'", file=sys.stderr)
+        return 1
 
 
 def parse_size(text):
@@ -299,13 +311,7 @@ def cmd_render(args):
                               lambda: animate_model(w, faces, sequence, out, fps=args.fps,
                                                     **options))
     if args.verbose:
-        print(f"renderer: {info['renderer']} ({info['gl_version']})")
-        print(f"points: {w.n_points:,}, cage vertices: {w.n_cage}, method: {w.method}, "
-              f"{'sparse' if w.sparse else 'dense'} weights, "
-              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
-        print(f"deformation path: {info['path_reason']}")
-        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f}"
-              f" ms (positions + normals), drawing {info['render_s'] * 1e3:.1f} ms")
+        _print_details(w, info, "points", "cage vertices", " (positions + normals)")
         print(f"camera: {info['camera']}")
     if not args.quiet:
         print(f"wrote {out} ({size[0]}x{size[1]}, {what}, deformed by the {info['path']} "
@@ -345,17 +351,22 @@ def render_image(args, w, out, memory, sequence):
                               lambda: animate_warp(w, image, sequence, out, fps=args.fps,
                                                    **options))
     if args.verbose:
-        print(f"renderer: {info['renderer']} ({info['gl_version']})")
-        print(f"grid points: {w.n_points:,}, polygon vertices: {w.n_cage}, method: "
-              f"{w.method}, {'sparse' if w.sparse else 'dense'} weights, "
-              f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
-        print(f"deformation path: {info['path_reason']}")
-        print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
-              f"ms, drawing {info['render_s'] * 1e3:.1f} ms")
+        _print_details(w, info, "grid points", "polygon vertices", "")
     if not args.quiet:
         print(f"wrote {out} ({size[0]}x{size[1]}, {what}, the grid deformed by the "
               f"{info['path']} path)")
     return 0
+
+
+def _print_details(w, info, points, vertices, deformation):
+    """``render --verbose``: the renderer, the sizes, the path picked and the timings."""
+    print(f"renderer: {info['renderer']} ({info['gl_version']})")
+    print(f"{points}: {w.n_points:,}, {vertices}: {w.n_cage}, method: {w.method}, "
+          f"{'sparse' if w.sparse else 'dense'} weights, "
+          f"GPU memory {info['memory_bytes'] / 2**20:.1f} MiB")
+    print(f"deformation path: {info['path_reason']}")
+    print(f"set-up {info['setup_s'] * 1e3:.1f} ms, deformation {info['update_s'] * 1e3:.2f} "
+          f"ms{deformation}, drawing {info['render_s'] * 1e3:.1f} ms")
 
 
 def cmd_view(args):
