@@ -634,8 +634,8 @@ def validate_meta(w, path):
 
     ``cage_raw_to_welded`` must map every raw vertex to an existing cage vertex and reach
     every cage vertex; the 2D entries (``image``, ``image_size``, ``grid_shape``) must have
-    their types and agree with the points; ``quality``, ``timings`` and ``parameters``
-    must be what ``info`` can print.
+    their types and agree with the points; ``quality``, ``timings``, ``parameters`` and
+    ``notes`` must be what ``info`` can print.
     """
     from .quality import format_report
 
@@ -661,6 +661,9 @@ def validate_meta(w, path):
     for key in ("parameters", "timings", "solver", "quality"):
         if key in meta and not isinstance(meta[key], dict):
             raise InputError(f"{where} {key!r} is not a JSON object; {RECOMPUTE}")
+    notes = meta.get("notes", [])
+    if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
+        raise InputError(f"{where} 'notes' is not a list of lines of text; {RECOMPUTE}")
     timings = meta.get("timings", {})
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in timings.values()):
         raise InputError(f"{where} 'timings' holds a value that is not a number; {RECOMPUTE}")
