@@ -38,7 +38,7 @@ BUTTON_TEXT = {"save": "Save", "screenshot": "Screenshot", "load_pose": "Load po
                "undo": "Undo", "redo": "Redo", "reset": "Reset", "select_all": "All / none",
                "frame": "Frame", "home": "Home", "add_keyframe": "Add keyframe",
                "drop_keyframe": "Drop last", "save_keyframes": "Save keyframes",
-               "play": "Play", "export": "Export GIF"}
+               "play": "Play", "export": "Export GIF + MP4"}
 MOUSE_BUTTONS = {glfw.MOUSE_BUTTON_LEFT: 0, glfw.MOUSE_BUTTON_RIGHT: 1,
                  glfw.MOUSE_BUTTON_MIDDLE: 2}
 KEYS = {glfw.KEY_TAB: imgui.Key.tab, glfw.KEY_LEFT: imgui.Key.left_arrow,
