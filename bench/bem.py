@@ -31,7 +31,6 @@ to ``--json``.
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -197,12 +196,14 @@ def _table(rows, with_ref):
 
 
 def _machine():
-    cpu = platform.processor() or platform.machine()
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
-    return {"cpu": cpu, "cores": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]}
+    """The machine description of bench/precompute.py (CPU, cores, versions, load)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_precompute",
+                                                  ROOT / "bench" / "precompute.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module._machine()
 
 
 def main(argv=None):

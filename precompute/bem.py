@@ -172,11 +172,14 @@ def _solve_fluxes(A, rhs):
 def _evaluate(points, inside, chunk, progress, green, combine, outside):
     """Weights at the points: ``combine(*green(chunk))`` inside, ``outside`` elsewhere."""
     W = np.empty((points.shape[0], combine.shape[1]))
-    for sl in iter_chunks(points.shape[0], chunk, progress):
-        phi, psi = green(points[sl])
-        W[sl] = np.hstack((phi, psi)) @ combine
-    if (~inside).any():
+    rows = np.flatnonzero(inside)
+    for sl in iter_chunks(rows.size, chunk, progress):
+        phi, psi = green(points[rows[sl]])
+        W[rows[sl]] = np.hstack((phi, psi)) @ combine
+    if rows.size < points.shape[0]:
         W[~inside] = outside(points[~inside])
+        if progress is not None:
+            progress.update(points.shape[0] - rows.size)
     return W
 
 

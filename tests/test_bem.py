@@ -225,3 +225,13 @@ def test_cli_bem_2d_image(tmp_path, capsys):
     assert meta["solver"]["dim"] == 2 and meta["solver"]["sub_faces"] == 8 * 64
     assert meta["quality"]["exact"]["partition_of_unity"]["max"] <= EXACT_TOL
     assert meta["quality"]["exact"]["min_weight"] >= NEG_TOL
+
+
+def test_progress_counts_every_point():
+    from conftest import ProgressCounter
+
+    V, F = box_cage([0, 0, 0], [1, 1, 1])
+    P = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [0.2, 0.3, 0.4]])
+    bar = ProgressCounter()
+    bem_3d(P, V, F, refine=1, progress=bar)
+    assert bar.n == 3
