@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from . import __version__
+from .checks import RENORMALISE_MIN, check_count
 from .errors import InputError
 from .io import Weights
 from .quality import report
@@ -34,7 +35,7 @@ def sparsify(dense, k):
     value = np.take_along_axis(dense, index, axis=1)
     total = value.sum(axis=1, keepdims=True)
     # a point whose kept weights cancel cannot be renormalised; keep its raw values
-    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > 1e-12)
+    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > RENORMALISE_MIN)
     return index.astype(np.int32), value
 
 
@@ -106,6 +107,8 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
     -------
     Weights, ready for ``save_weights``
     """
+    if sparse is not None:
+        sparse = check_count(sparse, "sparse", 1, "weights per point")
     points = np.ascontiguousarray(points, dtype=np.float64)
     if points.shape[1] != cage.dim:
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
@@ -124,10 +127,8 @@ def bind(method, points, cage, *, grid=None, sparse=None, dtype=np.float32, prog
                     face_weights=fw)
     stored = Weights(method, points, cage.vertices, faces,
                      face_weights=None if fw is None else fw.astype(dtype))
-    if sparse:
-        if sparse < 1:
-            raise InputError(f"--sparse {sparse}: K must be at least 1")
-        index, value = sparsify(vw, int(sparse))
+    if sparse is not None:
+        index, value = sparsify(vw, sparse)
         stored.vertex_index, stored.vertex_value = index, value.astype(dtype)
     else:
         stored.vertex_weights = vw.astype(dtype)

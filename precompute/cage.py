@@ -9,7 +9,10 @@ point-triangle distance kernels it needs.
 import numpy as np
 from numba import njit, prange
 
+from .checks import ZERO_FACE_AREA, ZERO_POLYGON_AREA
 from .errors import InputError
+from .geometry2d import self_intersections as self_intersections_2d
+from .geometry2d import signed_area
 from .progress import DEFAULT_CHUNK, iter_chunks
 
 
@@ -49,6 +52,15 @@ def face_areas(vertices, faces):
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def nondegenerate_faces(vertices, faces):
+    """(F,) bool: faces with three distinct vertices and an area above ``ZERO_FACE_AREA``
+    times the bounding-box diagonal squared."""
+    distinct = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
+        faces[:, 2] != faces[:, 0])
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
+    return distinct & (face_areas(vertices, faces) > ZERO_FACE_AREA * diag * diag)
+
+
 def cage_problems(vertices, faces):
     """What makes a 3D cage unusable, as short phrases (empty when it is fine).
 
@@ -62,10 +74,7 @@ def cage_problems(vertices, faces):
     problems : list of str
     """
     problems = []
-    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (
-        faces[:, 2] == faces[:, 0])
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
-    degenerate = np.flatnonzero(repeated | (face_areas(vertices, faces) <= 1e-14 * diag * diag))
+    degenerate = np.flatnonzero(~nondegenerate_faces(vertices, faces))
     if len(degenerate):
         problems.append(f"{len(degenerate)} zero-area face(s) (first: face {degenerate[0]}); "
                         "remove or fix them")
@@ -301,7 +310,7 @@ def self_intersections(vertices, faces):
         return np.zeros((0, 2), np.int64)
     tri = V[F]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    usable = _nondegenerate(V, F)
+    usable = nondegenerate_faces(V, F)
     order = np.argsort(lo[:, 0], kind="stable")
     pairs = _intersecting_pairs(V, F, usable, order, lo, hi)
     if not pairs:
@@ -388,13 +397,6 @@ def closest_faces(points, vertices, faces, progress=None):
     for sl in iter_chunks(len(P), DEFAULT_CHUNK, progress):
         _closest_kernel(P[sl], V, F, dist[sl], face[sl])
     return dist, face
-def _nondegenerate(vertices, faces):
-    """(F,) bool: faces with three distinct vertices and an area above rounding noise."""
-    distinct = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
-        faces[:, 2] != faces[:, 0])
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
-    return distinct & (face_areas(vertices, faces) > 1e-14 * diag * diag)
-
 
 def connected_components(n_vertices, faces):
     """Number of connected pieces of a triangle mesh (isolated vertices not counted)."""
@@ -473,7 +475,7 @@ def check_cage(vertices, faces, model_points=None, max_pairs=5, clearance=True, 
         "boundary_edges": int((count == 1).sum()),
         "nonmanifold_edges": int((count > 2).sum()),
         "misoriented_edges": int(((count == 2) & (balance != 0)).sum()),
-        "degenerate_faces": int((~_nondegenerate(vertices, faces)).sum()),
+        "degenerate_faces": int((~nondegenerate_faces(vertices, faces)).sum()),
         "signed_volume": volume,
         "outward": bool(closed_oriented and volume > 0),
         "self_intersections": int(len(pairs)),
@@ -532,49 +534,16 @@ def format_check(report, name):
     return lines
 
 
-def polygon_signed_area(polygon):
-    """Shoelace area of the raw numbers: positive when counter-clockwise in an x-right, y-up
-    frame (which is clockwise on screen, where y points down)."""
-    x, y = polygon[:, 0], polygon[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def polygon_self_intersections(polygon):
-    """Pairs (i, j) of non-adjacent polygon edges that cross or touch."""
-    p = polygon
-    q = np.roll(polygon, -1, axis=0)
-    m = len(p)
-    i, j = np.triu_indices(m, k=1)
-    keep = (j - i != 1) & ~((i == 0) & (j == m - 1))
-    i, j = i[keep], j[keep]
-
-    def orient(a, b, c):
-        return np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-                       - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
-
-    d1, d2 = orient(p[i], q[i], p[j]), orient(p[i], q[i], q[j])
-    d3, d4 = orient(p[j], q[j], p[i]), orient(p[j], q[j], q[i])
-    hit = (d1 * d2 <= 0) & (d3 * d4 <= 0)
-    # collinear but disjoint segments satisfy the sign test; confirm they overlap
-    collinear = (d1 == 0) & (d2 == 0)
-    if collinear.any():
-        lo_i, hi_i = np.minimum(p[i], q[i]), np.maximum(p[i], q[i])
-        lo_j, hi_j = np.minimum(p[j], q[j]), np.maximum(p[j], q[j])
-        overlap = np.all((lo_i <= hi_j) & (lo_j <= hi_i), axis=1)
-        hit &= ~collinear | overlap
-    return list(zip(i[hit].tolist(), j[hit].tolist()))
-
-
 def validate_polygon(polygon, path):
     """Refuse a polygon that is not simple or has no area."""
     m = len(polygon)
     if m < 3:
         raise InputError(f"{path}: has {m} vertices; a polygon needs at least 3")
-    crossings = polygon_self_intersections(polygon)
+    crossings = self_intersections_2d(polygon)
     if crossings:
         a, b = crossings[0]
         raise InputError(f"{path}: the polygon intersects itself (edges {a} and {b} cross); "
                          "reorder or move its vertices")
     scale = float(np.ptp(polygon, axis=0).max())
-    if abs(polygon_signed_area(polygon)) <= 1e-12 * scale * scale:
+    if abs(signed_area(polygon)) <= ZERO_POLYGON_AREA * scale * scale:
         raise InputError(f"{path}: the polygon has zero area; its vertices must not be collinear")

@@ -21,6 +21,7 @@ import numpy as np
 
 from .cage import (cage_problems, closest_faces, self_intersections, signed_volume,
                    vertex_normals)
+from .checks import check_count, check_positive
 from .errors import InputError
 from .io import weld
 
@@ -719,8 +720,8 @@ def _first_fit(kind, vertices, faces, plans, resolution, target_faces, clearance
                     tried=tried)
         return GeneratedCage(cv, cf, kind, notes, info)
     raise InputError(f"could not build a usable {kind} cage with {target_faces} faces "
-                     f"({tried[-1]}); give more --faces, a lower --resolution or a smaller "
-                     "--offset, or use --kind box")
+                     f"({tried[-1]}); allow more faces, a lower resolution or a smaller "
+                     "offset, or build a box cage")
 
 
 def _bare(problem):
@@ -746,19 +747,14 @@ def make_cage(kind, vertices, faces, *, margin=DEFAULT_MARGIN, subdiv=1,
     GeneratedCage
     """
     if kind == "box":
-        if margin <= 0:
-            raise InputError(f"--margin {margin}: must be positive")
-        if subdiv < 1:
-            raise InputError(f"--subdiv {subdiv}: must be at least 1")
+        margin = check_positive(margin, "margin")
+        subdiv = check_count(subdiv, "subdiv", 1, "cells")
         v, f, segments = padded_box(vertices, margin, subdiv)
         return GeneratedCage(v, f, "box", [], {"margin": margin * _diagonal(vertices),
                                                "segments": segments.tolist()})
-    if target_faces < 4:
-        raise InputError(f"--faces {target_faces}: a closed cage has at least 4 faces")
-    if offset <= 0:
-        raise InputError(f"--offset {offset}: must be positive")
-    if resolution < 8:
-        raise InputError(f"--resolution {resolution}: use at least 8")
+    target_faces = check_count(target_faces, "target_faces", 4, "faces")
+    offset = check_positive(offset, "offset")
+    resolution = check_count(resolution, "resolution", 8, "cells")
     if len(faces) == 0:
         raise InputError("the model has no faces; inflate and voxel cages need its surface")
     if not np.ptp(vertices, axis=0).max() > 0:
@@ -768,7 +764,7 @@ def make_cage(kind, vertices, faces, *, margin=DEFAULT_MARGIN, subdiv=1,
         return inflate_cage(vertices, faces, target_faces, offset, resolution)
     if kind == "voxel":
         return voxel_cage(vertices, faces, resolution, target_faces, offset)
-    raise InputError(f"--kind {kind}: use one of {', '.join(KINDS)}")
+    raise InputError(f"use one of {', '.join(KINDS)}", param="kind", value=kind)
 
 
 def _diagonal(points):

@@ -1,4 +1,5 @@
-"""Checked input arrays and the per-face tables of cages that the coordinate kernels share.
+"""The per-face tables of cages that the coordinate kernels share (their inputs are checked
+by ``precompute.checks``).
 
 A triangle's side ``l`` runs from its corner ``l`` to corner ``l + 1 (mod 3)``, so
 side ``l + 1`` is the one opposite corner ``l``. An undirected cage edge is stored
@@ -6,50 +7,14 @@ once as ``(a, b)`` with ``a < b``; ``face_sign`` says which way a face runs alon
 """
 import numpy as np
 
+from .errors import InputError
+
 __all__ = [
     "bounding_box",
-    "check_cage_3d",
-    "check_points",
-    "check_polygon",
     "edge_tables",
     "face_normals",
     "polygon_edges",
 ]
-
-
-def check_points(points, dim):
-    """``points`` as a contiguous (N, dim) float64 array; ValueError for another shape."""
-    P = np.ascontiguousarray(points, dtype=np.float64)
-    if P.ndim != 2 or P.shape[1] != dim:
-        raise ValueError(f"points must have shape (N, {dim}), got {P.shape}")
-    return P
-
-
-def check_cage_3d(cage_vertices, cage_faces):
-    """Contiguous ``(M, 3) float64`` vertices and ``(K, 3) int64`` faces, K > 0, indices in range.
-
-    Raises
-    ------
-    ValueError
-        For another shape, no faces, or a face index outside the vertices.
-    """
-    V = np.ascontiguousarray(cage_vertices, dtype=np.float64)
-    F = np.ascontiguousarray(cage_faces, dtype=np.int64)
-    if V.ndim != 2 or V.shape[1] != 3:
-        raise ValueError(f"cage_vertices must have shape (M, 3), got {V.shape}")
-    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] == 0:
-        raise ValueError(f"cage_faces must have shape (K, 3) with K > 0, got {F.shape}")
-    if F.min() < 0 or F.max() >= V.shape[0]:
-        raise ValueError("cage_faces index a vertex outside cage_vertices")
-    return V, F
-
-
-def check_polygon(polygon):
-    """``polygon`` as a contiguous (M, 2) float64 array, M >= 3; ValueError otherwise."""
-    Q = np.ascontiguousarray(polygon, dtype=np.float64)
-    if Q.ndim != 2 or Q.shape[1] != 2 or Q.shape[0] < 3:
-        raise ValueError(f"polygon must have shape (M, 2) with M >= 3, got {Q.shape}")
-    return Q
 
 
 def polygon_edges(Q):
@@ -62,13 +27,13 @@ def bounding_box(vertices):
 
     Raises
     ------
-    ValueError
+    InputError
         When the vertices have zero extent.
     """
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     diag = float(np.linalg.norm(hi - lo))
     if not diag > 0.0:
-        raise ValueError("the cage has zero extent")
+        raise InputError("the cage has zero extent")
     return 0.5 * (lo + hi), diag
 
 

@@ -152,6 +152,19 @@ def main(argv=None):
     return run_command(args, "use --sparse K, a smaller --grid, or fewer points")
 
 
+# library parameters whose option is not named after them
+OPTIONS = {"target_faces": "--faces", "r": "--circle R"}
+
+
+def error_line(err, args):
+    """The ``error: ...`` line of an InputError: one about a library parameter names the
+    option that set it."""
+    if err.param is not None and (err.param in OPTIONS or hasattr(args, err.param)):
+        option = OPTIONS.get(err.param, "--" + err.param.replace("_", "-"))
+        return f"error: {option} {err.value}: {err.problem}"
+    return f"error: {err}"
+
+
 def run_command(args, memory_advice, failures=()):
     """Run ``args.run(args)``; return the exit code, printing a failure as one line.
 
@@ -168,7 +181,7 @@ def run_command(args, memory_advice, failures=()):
     try:
         return args.run(args) or 0
     except InputError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(error_line(err, args), file=sys.stderr)
         return 2
     except MemoryError:
         print(f"error: out of memory; {memory_advice}", file=sys.stderr)
@@ -448,7 +461,8 @@ def cmd_cage(args):
 
 def cmd_check_cage(args):
     from . import io
-    from .cage import check_cage, format_check, polygon_signed_area, validate_polygon
+    from .cage import check_cage, format_check, validate_polygon
+    from .geometry2d import signed_area
 
     path = Path(args.cage)
     if path.suffix.lower() == ".txt":
@@ -456,7 +470,7 @@ def cmd_check_cage(args):
             raise InputError(f"--model {args.model}: only for 3D cages; a polygon's points "
                              "are a grid over the image")
         polygon = io.load_polygon(path)
-        area = polygon_signed_area(polygon)
+        area = signed_area(polygon)
         try:
             validate_polygon(polygon, path)
             problems = []

@@ -35,8 +35,8 @@ outward edge normals ``nu_l`` and edge integrals ``E_l = int_edge 1/|x - p|``:
 near an edge; ``t_l = nu_l . a_l`` is taken as ``(n . a_l x a_{l+1}) / L_l`` from the
 edge's cross product. Vertex and edge quantities are computed once per point and
 shared by all faces around them. A point whose projection lies on an edge line
-needs no special case. Faces with twice their area below ``1e-10`` of their
-longest edge squared contribute nothing (their phi and psi are 0).
+needs no special case. Faces with twice their area below ``DEGENERATE_FACE_GREEN``
+(``precompute.checks``) of their longest edge squared contribute nothing (their phi and psi are 0).
 
 ``LANES`` points are evaluated together with the loop over them innermost, so
 the vertex, edge and face loops vectorise; arctangent and logarithm are
@@ -45,11 +45,11 @@ calls would not. Points on the cage or outside it are settled afterwards, one at
 a time, from the same per-face terms.
 
 Points on the cage take the inside limit: in a face (``d = 0``, ``Omega`` is
-then ``+2 pi``); within ``1e-14`` (relative) of an edge or a vertex, the faces
+then ``+2 pi``); within ``ON_CAGE`` (relative) of an edge or a vertex, the faces
 through it add nothing to phi (their double-layer integrand vanishes there)
 and the missing weight ``1 - sum(phi)`` goes to the edge's two ends by their
 hat functions at the point, or to the vertex. psi is continuous and needs
-nothing. Between ``1e-14`` and about ``1e-8`` from a non-flat cage edge the
+nothing. Between ``ON_CAGE`` and about ``1e-8`` from a non-flat cage edge the
 problem itself is ill conditioned (rounding the position moves a face's solid
 angle by ``eps / delta``), so reproduction there degrades to about
 ``1e-17 / delta`` (both relative to the cage diagonal).
@@ -82,12 +82,13 @@ the paper. Count outside points with ``precompute.winding``.
 import numpy as np
 from numba import njit, prange
 
-from precompute.cagetables import (bounding_box, check_cage_3d, check_points, check_polygon,
-                                   edge_tables, face_normals, polygon_edges)
+from precompute.cagetables import bounding_box, edge_tables, face_normals, polygon_edges
+from precompute.checks import (DEGENERATE_FACE_GREEN, ON_CAGE, check_cage_3d, check_points,
+                               check_polygon)
 from precompute.numerics import (JIT, LANES, block_range, fast_atan2, lane_blocks, lane_offsets,
                                  load_lanes, log_inplace, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
-from precompute.winding import polygon_orientation
+from precompute.geometry2d import orientation
 
 __all__ = [
     "green_2d",
@@ -98,8 +99,6 @@ __all__ = [
     "stretch_3d",
 ]
 
-DEGENERATE_AREA = 1e-10  # twice a face's area relative to its longest edge squared
-_SNAP = 1e-14  # closer than this (relative to the cage diagonal or the edge) is on the cage
 
 # Column layout of the per-face geometry table used by the 3D kernel.
 _N = 0  # outward unit normal (3)
@@ -115,7 +114,7 @@ _FACE_COLS = 14
 def _face_tables(V, F):
     """Per-face geometry and the shared undirected edges of a triangle cage."""
     K = F.shape[0]
-    cross, ok = face_normals(V, F, DEGENERATE_AREA)
+    cross, ok = face_normals(V, F, DEGENERATE_FACE_GREEN)
     two_a = np.linalg.norm(cross, axis=1)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     edge_vec = np.stack([p1 - p0, p2 - p1, p0 - p2], axis=1)  # (K, 3, 3), side l: v_l -> v_l+1
@@ -141,7 +140,7 @@ def _face_tables(V, F):
 # Inlined into the parallel kernel, where its scratch arrays are allocated: LLVM then
 # knows they do not alias and vectorises the lane loops without run-time checks.
 @njit(inline="always", **JIT)
-def _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign,
+def _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign, on_edge,
                     VA, ED, EL, LM, LX, FW, acc, lane):
     """The face terms of ``LANES`` points at once; the loop over the points is innermost.
 
@@ -173,8 +172,8 @@ def _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign,
             rr = ra * rb
             s = ra + rb
             den = rr + dot if dot >= 0.0 else (x * x + y * y + z * z) / (rr - dot)
-            # den ~ 2 dist^2 near the edge: below ~1e-14 edge lengths the point is on it.
-            den_min = _SNAP * _SNAP * s * s
+            # den ~ 2 dist^2 near the edge: below on_edge edge lengths the point is on it.
+            den_min = on_edge * on_edge * s * s
             sl = s + length
             ED[e, 0, l] = dot
             ED[e, 1, l] = x
@@ -322,8 +321,8 @@ def _exterior_3d(l, px, py, pz, V, F, geo, live, VA, phi, psi):
 
 
 @njit(parallel=True, **JIT)
-def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, snap, blocks,
-                     phi, psi):
+def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, snap, on_edge,
+                     blocks, phi, psi):
     m = V.shape[0]
     n_edges = edges.shape[0]
     n_groups = (P.shape[0] + LANES - 1) // LANES
@@ -340,7 +339,7 @@ def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, s
         first, last = block_range(blk, blocks, n_groups)
         for grp in range(first, last):
             lo, hi = load_lanes(P, grp, X)
-            _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign,
+            _green_lanes_3d(X, V, F, geo, live, edges, lengths, face_edge, face_sign, on_edge,
                             VA, ED, EL, LM, LX, FW, acc, lane)
             for l in range(hi - lo):
                 p = lo + l
@@ -383,12 +382,12 @@ def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
     geo, live, edges, lengths, face_edge, face_sign = _face_tables(V, F)
     if live.size == 0:
         raise ValueError("every cage face has zero area")
-    snap = _SNAP * bounding_box(V)[1]
+    snap = ON_CAGE * bounding_box(V)[1]
     phi = np.empty((P.shape[0], V.shape[0]))
     psi = np.empty((P.shape[0], F.shape[0]))
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _green_3d_kernel(P[sl], V, F, geo, live, edges, lengths, face_edge, face_sign, snap,
-                         lane_blocks(sl.stop - sl.start), phi[sl], psi[sl])
+                         ON_CAGE, lane_blocks(sl.stop - sl.start), phi[sl], psi[sl])
     return phi, psi
 
 
@@ -422,7 +421,7 @@ def stretch_3d(rest_vertices, deformed_vertices, faces):
     v1 = V1[F[:, 2]] - V1[F[:, 0]]
     num = (_rowdot(u1, u1) * _rowdot(v, v) - 2.0 * _rowdot(u1, v1) * _rowdot(u, v)
            + _rowdot(v1, v1) * _rowdot(u, u))
-    cross, ok = face_normals(V0, F, DEGENERATE_AREA)
+    cross, ok = face_normals(V0, F, DEGENERATE_FACE_GREEN)
     area = 0.5 * np.linalg.norm(cross, axis=1)
     s = np.ones(F.shape[0])
     s[ok] = np.sqrt(np.maximum(num[ok], 0.0)) / (np.sqrt(8.0) * area[ok])
@@ -635,9 +634,9 @@ def green_2d(points, polygon, *, progress=None, chunk=None):
     """
     P = check_points(points, 2)
     Q = check_polygon(polygon)
-    sigma = polygon_orientation(Q)
+    sigma = orientation(Q)
     lengths = np.linalg.norm(polygon_edges(Q), axis=1)
-    snap = _SNAP * bounding_box(Q)[1]
+    snap = ON_CAGE * bounding_box(Q)[1]
     phi = np.empty((P.shape[0], Q.shape[0]))
     psi = np.empty((P.shape[0], Q.shape[0]))
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
@@ -686,7 +685,7 @@ def scaled_normals_2d(rest_polygon, deformed_polygon):
     Q1 = check_polygon(deformed_polygon)
     if Q0.shape != Q1.shape:
         raise ValueError("rest and deformed polygons must have the same vertex count")
-    sigma = polygon_orientation(Q0)
+    sigma = orientation(Q0)
     l0 = np.linalg.norm(polygon_edges(Q0), axis=1)
     e1 = polygon_edges(Q1)
     out = np.zeros_like(e1)

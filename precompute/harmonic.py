@@ -46,6 +46,7 @@ import scipy.ndimage as ndi
 import scipy.sparse as sp
 
 from precompute import winding
+from precompute.checks import check_cage_3d, check_count, check_extent, check_points, check_polygon
 from precompute.cutgrid import MARGIN, Grid, classify, find_cuts, neighbours
 from precompute.errors import InputError
 from precompute.gridsolve import SOLVER_NAME, BlockAMG, solve_columns
@@ -336,7 +337,7 @@ def harmonic_grid_shape(cage_vertices, grid=DEFAULT_GRID):
     tuple of int
     """
     V = np.asarray(cage_vertices, dtype=np.float64)
-    return Grid(V.min(axis=0), V.max(axis=0), _check_grid(grid)).shape
+    return Grid(V.min(axis=0), V.max(axis=0), check_count(grid, "grid", 4, "cells")).shape
 
 
 def harmonic_memory_estimate(grid_shape, M, n_points=0, columns=None):
@@ -409,9 +410,9 @@ def _refuse(grid_cells, grid, m, n_points, limit, lo, hi):
             break
     gib = 2.0 ** 30
     return InputError(
-        f"--grid {grid_cells}: a harmonic solve on a {'x'.join(map(str, grid.shape))} grid "
-        f"with {m} cage vertices and {n_points} points needs about {need / gib:.1f} GiB but "
-        f"{limit / gib:.1f} GiB is available; use --grid {fits} or less")
+        f"a harmonic solve on a {'x'.join(map(str, grid.shape))} grid with {m} cage vertices "
+        f"and {n_points} points needs about {need / gib:.1f} GiB but {limit / gib:.1f} GiB is "
+        f"available; use a grid of {fits} cells or less", param="grid", value=grid_cells)
 
 
 # --------------------------------------------------------------------------------- solve
@@ -546,27 +547,6 @@ def _outside_extension(points, cage_vertices, faces):
     return mvc.mvc_3d(points, cage_vertices, faces)
 
 
-def _check_grid(grid):
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 4:
-        raise InputError(f"--grid {grid}: the harmonic solve grid needs at least 4 cells")
-    return int(grid)
-
-
-def _check_array(x, name, dim):
-    a = np.ascontiguousarray(x, dtype=np.float64)
-    if a.ndim != 2 or a.shape[1] != dim:
-        raise ValueError(f"{name} must have shape (n, {dim}), got {a.shape}")
-    if not np.isfinite(a).all():
-        raise InputError(f"{name}: contains NaN or infinite coordinates")
-    return a
-
-
-def _check_extent(V):
-    extent = V.max(axis=0) - V.min(axis=0)
-    if not (extent > 1e-12 * max(float(extent.max()), 1e-300)).all():
-        raise InputError("the cage is flat (zero extent along an axis); it must enclose a volume")
-
-
 def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progress=None,
                 tol=DEFAULT_TOL, memory_limit=None):
     """Harmonic coordinates of points with respect to a closed triangle cage.
@@ -594,15 +574,10 @@ def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progres
     info : dict, JSON-serialisable: grid shape, cell size, solver, iterations, residual,
         timings per stage, points outside the cage, memory estimate and more.
     """
-    grid = _check_grid(grid)
-    P = _check_array(points, "points", 3)
-    V = _check_array(cage_vertices, "cage_vertices", 3)
-    F = np.ascontiguousarray(cage_faces, dtype=np.int64)
-    if F.ndim != 2 or F.shape[1] != 3 or F.size == 0:
-        raise ValueError(f"cage_faces must have shape (K, 3), got {F.shape}")
-    if F.min() < 0 or F.max() >= V.shape[0]:
-        raise InputError("cage_faces: a face refers to a vertex the cage does not have")
-    _check_extent(V)
+    grid = check_count(grid, "grid", 4, "cells")
+    P = check_points(points, 3)
+    V, F = check_cage_3d(cage_vertices, cage_faces)
+    check_extent(V)
     return _harmonic(P, V, F, grid, progress, float(tol), memory_limit)
 
 
@@ -621,10 +596,8 @@ def harmonic_2d(points, polygon, *, grid=DEFAULT_GRID_2D, progress=None, tol=DEF
     W : (N, M) float64, columns in the polygon's file order
     info : dict
     """
-    grid = _check_grid(grid)
-    P = _check_array(points, "points", 2)
-    Q = _check_array(polygon, "polygon", 2)
-    if Q.shape[0] < 3:
-        raise InputError(f"the polygon has {Q.shape[0]} vertices; it needs at least 3")
-    _check_extent(Q)
+    grid = check_count(grid, "grid", 4, "cells")
+    P = check_points(points, 2)
+    Q = check_polygon(polygon)
+    check_extent(Q)
     return _harmonic(P, Q, None, grid, progress, float(tol), memory_limit)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import POINTS_MATCH, WELD
 from .errors import InputError
 
 FORMAT = "cagedeform-weights"
@@ -91,7 +92,7 @@ class Cage:
         return np.arange(len(self.vertices), dtype=np.int32)
 
 
-def weld(vertices, faces, tol=1e-9):
+def weld(vertices, faces, tol=WELD):
     """Merge vertices at the same position (within ``tol`` times the bbox diagonal).
 
     Welded vertices keep the order of their first appearance, so a file without
@@ -479,8 +480,9 @@ def validate_weights(w, path):
 
 def check_points_match(w, points, weights_path, model_path):
     """Refuse weights computed for another model (``points`` differ)."""
-    if w.points.shape != points.shape or not np.allclose(w.points, points, rtol=0, atol=1e-9 * (
-            float(np.ptp(points, axis=0).max()) or 1.0)):
+    if w.points.shape != points.shape or not np.allclose(
+            w.points, points, rtol=0, atol=POINTS_MATCH * (float(np.ptp(points, axis=0).max())
+                                                           or 1.0)):
         raise InputError(
             f"{weights_path}: its {w.n_points} points are not the vertices of {model_path} "
             f"({len(points)} points); recompute with `precompute weights {model_path} CAGE`")

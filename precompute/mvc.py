@@ -32,7 +32,8 @@ evaluation is arranged for accuracy and speed:
   the libm call would not vectorise. Points that need a robust case below are
   flagged by a cheap test and settled one at a time afterwards.
 
-Robust cases (``SNAP`` relative to the cage's bounding-box diagonal):
+Robust cases (``ON_CAGE`` of ``precompute.checks``, relative to the cage's bounding-box
+diagonal):
 
 - a point on a cage vertex gets 1 there; a point on a face (or on an edge)
   gets the barycentric coordinates of that face, hence the linear interpolation
@@ -45,10 +46,10 @@ Robust cases (``SNAP`` relative to the cage's bounding-box diagonal):
   the two (the paper's "x lies outside t on the same plane"). In that thin
   slab the weights are good to a few ``1e-9`` (against a long-double
   evaluation) and still reproduce the point to ``1e-10``. Elsewhere the sum and
-  the reproduction hold to a few ``1e-15`` down to ``SNAP`` from a face, an
+  the reproduction hold to a few ``1e-15`` down to ``ON_CAGE`` from a face, an
   edge or a vertex, and the weights match the long-double evaluation to
   ``1e-12`` at ``1e-9`` from the cage.
-- a zero-area face (relative area below ``DEGENERATE_AREA``) subtends no
+- a zero-area face (relative area below ``DEGENERATE_FACE``) subtends no
   solid angle and contributes nothing.
 
 Points outside the cage get the same signed formula; their weights sum to 1
@@ -74,17 +75,15 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from precompute.cagetables import (bounding_box, check_cage_3d, check_points, check_polygon,
-                                   edge_tables, face_normals, polygon_edges)
+from precompute.cagetables import bounding_box, edge_tables, face_normals, polygon_edges
+from precompute.checks import (DEGENERATE_FACE, NEAR_PLANE, ON_CAGE, check_cage_3d, check_points,
+                               check_polygon)
 from precompute.numerics import (JIT, LANES, atan2_nonneg, block_range, lane_blocks, load_lanes,
                                  n_blocks, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
 
 __all__ = ["mvc_2d", "mvc_3d"]
 
-SNAP = 1e-13  # distance to the cage, relative to its bbox diagonal, below which a point is on it
-NEAR_PLANE = 1e-8  # plane distance over triangle distance below which a face is dropped
-DEGENERATE_AREA = 1e-14  # twice a face's area over its longest edge squared
 
 
 # ----------------------------------------------------------------------------- 3D
@@ -99,7 +98,7 @@ def _cage_tables_3d(V, F):
     normals : (K, 3) float64, ``cross(v1 - v0, v2 - v0)``
     edges, face_edge, face_sign : ``cagetables.edge_tables`` of those faces
     """
-    normals, keep = face_normals(V, F, DEGENERATE_AREA)
+    normals, keep = face_normals(V, F, DEGENERATE_FACE)
     if not keep.any():
         raise ValueError("every cage face has zero area")
     faces = np.ascontiguousarray(F[keep])
@@ -107,7 +106,7 @@ def _cage_tables_3d(V, F):
 
 
 @njit(**JIT)
-def _near_faces_3d(x, y, z, V, F, N, snap, row, w0, w1, w2, keep, dist):
+def _near_faces_3d(x, y, z, V, F, N, snap, near_plane, row, w0, w1, w2, keep, dist):
     """Settle the faces whose plane passes (almost) through one point.
 
     ``keep[f] <= 0`` marks those faces on entry. Returns True when the point lies
@@ -134,12 +133,12 @@ def _near_faces_3d(x, y, z, V, F, N, snap, row, w0, w1, w2, keep, dist):
                          + (V[i0, 2] - z) * N[f, 2])
             height /= math.sqrt(N[f, 0] ** 2 + N[f, 1] ** 2 + N[f, 2] ** 2)
             finite = np.isfinite(w0[f]) and np.isfinite(w1[f]) and np.isfinite(w2[f])
-            keep[f] = 1.0 if finite and height > NEAR_PLANE * dist[f] else 0.0
+            keep[f] = 1.0 if finite and height > near_plane * dist[f] else 0.0
     return False
 
 
 @njit(**JIT)
-def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
+def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, near_plane, out,
                   VU, EO, FW, acc, lane, dist):
     """Mean value coordinates of up to ``LANES`` points at once.
 
@@ -237,8 +236,9 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
             out[l, np.argmin(VU[:, 3, l])] = 1.0
             lane[2, l] = 1.0
         elif lane[1, l] <= 0.0:
-            settled = _near_faces_3d(X[0, l], X[1, l], X[2, l], V, F, N, snap, out[l],
-                                     FW[:, 0, l], FW[:, 1, l], FW[:, 2, l], FW[:, 3, l], dist)
+            settled = _near_faces_3d(X[0, l], X[1, l], X[2, l], V, F, N, snap, near_plane,
+                                     out[l], FW[:, 0, l], FW[:, 1, l], FW[:, 2, l], FW[:, 3, l],
+                                     dist)
             lane[2, l] = 1.0 if settled else 0.0
 
     acc[:, :] = 0.0
@@ -258,8 +258,8 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out,
 
 
 @njit(parallel=True, **JIT)
-def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, snap, blocks,
-                   out):
+def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, snap,
+                   near_plane, blocks, out):
     n_groups = (P.shape[0] + LANES - 1) // LANES
     for blk in prange(blocks):
         X = np.empty((3, LANES))
@@ -275,8 +275,8 @@ def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, sn
             for c in range(3):
                 for l in range(LANES):
                     X[c, l] -= center[c]
-            _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, out[lo:hi],
-                          VU, EO, FW, acc, lane, dist)
+            _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, near_plane,
+                          out[lo:hi], VU, EO, FW, acc, lane, dist)
 
 
 def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
@@ -311,7 +311,7 @@ def mvc_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
     out = np.empty((P.shape[0], V.shape[0]))
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _mvc_kernel_3d(P[sl], center, Vc, faces, normals, near_thr, edges, face_edge, face_sign,
-                       SNAP * diag, lane_blocks(sl.stop - sl.start), out[sl])
+                       ON_CAGE * diag, NEAR_PLANE, lane_blocks(sl.stop - sl.start), out[sl])
     return out
 
 
@@ -410,6 +410,6 @@ def mvc_2d(points, polygon, *, progress=None, chunk=None):
     edge_len = np.linalg.norm(polygon_edges(Qc), axis=1)
     out = np.empty((P.shape[0], Q.shape[0]))
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
-        _mvc_kernel_2d(P[sl], center, Qc, edge_len, SNAP * diag, n_blocks(sl.stop - sl.start),
+        _mvc_kernel_2d(P[sl], center, Qc, edge_len, ON_CAGE * diag, n_blocks(sl.stop - sl.start),
                        out[sl])
     return out

@@ -5,6 +5,7 @@ bundled polygon files: their signed shoelace area of the raw numbers is negative
 """
 import numpy as np
 
+from .checks import check_count, check_positive
 from .errors import InputError
 
 
@@ -21,10 +22,8 @@ def circle_polygon(cx, cy, r, count):
     -------
     (count, 2) float64
     """
-    if not r > 0:
-        raise InputError(f"circle radius {r}: must be positive")
-    if count < 3:
-        raise InputError(f"--count {count}: a polygon needs at least 3 vertices")
+    r = check_positive(r, "r")
+    count = check_count(count, "count", 3, "vertices")
     t = 2.0 * np.pi * np.arange(count) / count
     # y grows downwards, so subtracting sin turns the usual angle counter-clockwise on screen
     return np.stack([cx + r * np.cos(t), cy - r * np.sin(t)], axis=1)
@@ -46,9 +45,10 @@ def rect_polygon(x0, y0, x1, y1, count=8):
     -------
     (count, 2) float64
     """
-    if count < 4 or count % 4:
-        raise InputError(f"--count {count}: a rectangle needs a multiple of 4 vertices "
-                         "(the corners plus the same number on each side)")
+    count = check_count(count, "count", 4, "vertices")
+    if count % 4:
+        raise InputError("a rectangle needs a multiple of 4 vertices (the corners plus the "
+                         "same number on each side)", param="count", value=count)
     left, right = sorted((float(x0), float(x1)))
     top, bottom = sorted((float(y0), float(y1)))
     if left == right or top == bottom:

@@ -44,22 +44,9 @@ so its rows come back flipped.
 import numpy as np
 from numba import njit
 
+from .checks import BOUNDARY_BOX
 from .errors import InputError
-
-
-@njit(cache=True)
-def _inside(px, py, poly):
-    inside = False
-    m = poly.shape[0]
-    j = m - 1
-    for i in range(m):
-        xi, yi = poly[i, 0], poly[i, 1]
-        xj, yj = poly[j, 0], poly[j, 1]
-        if (yi > py) != (yj > py):
-            if px < xi + (py - yi) * (xj - xi) / (yj - yi):
-                inside = not inside
-        j = i
-    return inside
+from .geometry2d import box_meets_edges, point_in_polygon
 
 
 @njit(cache=True)
@@ -75,22 +62,6 @@ def _top_left(pos, s, t):
     dx = pos[t, 0] - pos[s, 0]
     dy = pos[t, 1] - pos[s, 1]
     return dy < 0.0 or (dy == 0.0 and dx > 0.0)
-
-
-@njit(cache=True)
-def _touches_boundary(rest, a, b, c, poly, eps):
-    """Whether the bounding box of a rest triangle meets that of a polygon edge."""
-    x0 = min(rest[a, 0], rest[b, 0], rest[c, 0]) - eps
-    x1 = max(rest[a, 0], rest[b, 0], rest[c, 0]) + eps
-    y0 = min(rest[a, 1], rest[b, 1], rest[c, 1]) - eps
-    y1 = max(rest[a, 1], rest[b, 1], rest[c, 1]) + eps
-    m = poly.shape[0]
-    for i in range(m):
-        k = i + 1 if i + 1 < m else 0
-        if (max(poly[i, 0], poly[k, 0]) >= x0 and min(poly[i, 0], poly[k, 0]) <= x1
-                and max(poly[i, 1], poly[k, 1]) >= y0 and min(poly[i, 1], poly[k, 1]) <= y1):
-            return True
-    return False
 
 
 @njit(cache=True)
@@ -115,11 +86,10 @@ def _sample(texture, x, y, out, j, i):
 
 
 @njit(cache=True)
-def _raster_kernel(pos, rest, tris, poly, rest_w, rest_h, texture, out, hits):
+def _raster_kernel(pos, rest, tris, poly, rest_w, rest_h, eps, texture, out, hits):
     height, width = out.shape[0], out.shape[1]
     tex_sx = texture.shape[1] / rest_w
     tex_sy = texture.shape[0] / rest_h
-    eps = 1e-9 * (rest_w + rest_h)
     for t in range(tris.shape[0]):
         a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
         area = ((pos[b, 0] - pos[a, 0]) * (pos[c, 1] - pos[a, 1])
@@ -130,8 +100,11 @@ def _raster_kernel(pos, rest, tris, poly, rest_w, rest_h, texture, out, hits):
             b, c = c, b
             area = -area
         # a triangle away from the polygon boundary is wholly in or wholly out
-        check = _touches_boundary(rest, a, b, c, poly, eps)
-        if not check and not _inside((rest[a, 0] + rest[b, 0] + rest[c, 0]) / 3.0,
+        check = box_meets_edges(min(rest[a, 0], rest[b, 0], rest[c, 0]) - eps,
+                                min(rest[a, 1], rest[b, 1], rest[c, 1]) - eps,
+                                max(rest[a, 0], rest[b, 0], rest[c, 0]) + eps,
+                                max(rest[a, 1], rest[b, 1], rest[c, 1]) + eps, poly)
+        if not check and not point_in_polygon((rest[a, 0] + rest[b, 0] + rest[c, 0]) / 3.0,
                                      (rest[a, 1] + rest[b, 1] + rest[c, 1]) / 3.0, poly):
             continue
         tl_ab = _top_left(pos, a, b)
@@ -161,7 +134,7 @@ def _raster_kernel(pos, rest, tris, poly, rest_w, rest_h, texture, out, hits):
                 la, lb, lc = e_bc / area, e_ca / area, e_ab / area
                 rx = la * rest[a, 0] + lb * rest[b, 0] + lc * rest[c, 0]
                 ry = la * rest[a, 1] + lb * rest[b, 1] + lc * rest[c, 1]
-                if check and not _inside(rx, ry, poly):
+                if check and not point_in_polygon(rx, ry, poly):
                     continue
                 hits[j, i] += 1
                 _sample(texture, rx * tex_sx, ry * tex_sy, out, j, i)
@@ -208,7 +181,8 @@ def rasterize(deformed_points, rest_points, triangles, rest_polygon, rest_size, 
                    np.ascontiguousarray(rest_points, np.float64),
                    np.ascontiguousarray(triangles, np.int64),
                    np.ascontiguousarray(rest_polygon, np.float64),
-                   float(rest_size[0]), float(rest_size[1]), texture, out, hits)
+                   float(rest_size[0]), float(rest_size[1]),
+                   BOUNDARY_BOX * (float(rest_size[0]) + float(rest_size[1])), texture, out, hits)
     return out, hits
 
 

@@ -20,13 +20,13 @@ edge), which may classify it as outside.
 import numpy as np
 from numba import njit, prange
 
-from precompute.cage import polygon_signed_area
-from precompute.cagetables import check_cage_3d, check_points, check_polygon
+from precompute.checks import check_cage_3d, check_points, check_polygon
+from precompute.geometry2d import orientation
 from precompute.numerics import (JIT, LANES, block_range, fast_atan2, lane_blocks, lane_offsets,
                                  load_lanes)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
 
-__all__ = ["polygon_orientation", "winding_number_2d", "winding_number_3d"]
+__all__ = ["winding_number_2d", "winding_number_3d"]
 
 
 # Inlined into the parallel kernel, where its scratch arrays are allocated: LLVM then
@@ -84,24 +84,6 @@ def _winding_2d_kernel(P, Q, sigma, out):
         out[p] = total / (2.0 * np.pi)
 
 
-def polygon_orientation(polygon):
-    """+1.0 for a counter-clockwise polygon (positive shoelace area in its own frame), else -1.0.
-
-    Parameters
-    ----------
-    polygon : (M, 2) float64
-
-    Raises
-    ------
-    ValueError
-        When the polygon has zero signed area (no orientation).
-    """
-    area = polygon_signed_area(np.asarray(polygon, dtype=np.float64))
-    if area == 0.0 or not np.isfinite(area):
-        raise ValueError("polygon has zero signed area; it has no orientation")
-    return 1.0 if area > 0.0 else -1.0
-
-
 def winding_number_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None):
     """Generalized winding number of each point with respect to a triangle cage.
 
@@ -145,7 +127,7 @@ def winding_number_2d(points, polygon, *, progress=None, chunk=None):
     """
     P = check_points(points, 2)
     Q = check_polygon(polygon)
-    sigma = polygon_orientation(Q)
+    sigma = orientation(Q)
     out = np.empty(P.shape[0])
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _winding_2d_kernel(P[sl], Q, sigma, out[sl])

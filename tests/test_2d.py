@@ -5,9 +5,9 @@ import pytest
 from conftest import IMAGES_DIR, ROOT, data_file
 from precompute import io
 from precompute.bind import compute_coordinates
-from precompute.cage import polygon_signed_area
 from precompute.cli import main
 from precompute.deform import deform
+from precompute.geometry2d import signed_area
 from precompute.polygon import circle_polygon, rect_polygon
 from precompute.warp import warp_image
 
@@ -20,11 +20,11 @@ METHODS = ["mvc", "harmonic", "green"]
 
 def test_circle_and_rect_run_like_the_shared_polygons():
     shared = io.load_polygon(data_file(IMAGES_DIR / "checkerboard_tight_polygon.txt"))
-    assert polygon_signed_area(shared) < 0
+    assert signed_area(shared) < 0
     circle = circle_polygon(100.0, 50.0, 20.0, 12)
     np.testing.assert_allclose(np.linalg.norm(circle - [100.0, 50.0], axis=1), 20.0)
     np.testing.assert_allclose(circle[0], [120.0, 50.0])
-    assert polygon_signed_area(circle) < 0
+    assert signed_area(circle) < 0
     # the shared files are rectangles with 2 points per side, starting top-left, going down
     np.testing.assert_array_equal(rect_polygon(32, 32, 480, 480, 8), shared)
     np.testing.assert_array_equal(rect_polygon(480, 480, 32, 32), shared)
@@ -52,7 +52,7 @@ def test_polygon_command_writes_a_valid_polygon(tmp_path, capsys):
 @pytest.mark.parametrize("argv,message", [
     (["--rect", "0", "0", "10", "10", "--count", "6"], "multiple of 4"),
     (["--rect", "0", "0", "0", "10"], "zero area"),
-    (["--circle", "0", "0", "-1"], "radius"),
+    (["--circle", "0", "0", "-1"], "--circle R -1.0: must be a finite positive number"),
     (["--circle", "0", "0", "5", "--count", "2"], "at least 3"),
 ])
 def test_polygon_command_refuses_bad_shapes(tmp_path, capsys, argv, message):

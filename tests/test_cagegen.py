@@ -121,7 +121,7 @@ def test_bad_parameters_are_input_errors():
     for kwargs in ({"target_faces": 2}, {"offset": 0.0}, {"resolution": 4}):
         with pytest.raises(InputError):
             make_cage("voxel", vertices, faces, **kwargs)
-    with pytest.raises(InputError, match="--subdiv"):
+    with pytest.raises(InputError, match="subdiv=0"):
         make_cage("box", vertices, faces, subdiv=0)
     with pytest.raises(InputError, match="no faces"):
         make_cage("inflate", vertices, np.zeros((0, 3), np.int64))

@@ -1,17 +1,9 @@
-"""Cage tables: the edges and face sides of the shared cages, input checks."""
+"""Cage tables: the edges and face sides of the shared cages, normals, frames."""
 import numpy as np
 import pytest
 from conftest import PAIR_NAMES, load_pair
 
-from precompute.cagetables import (
-    bounding_box,
-    check_cage_3d,
-    check_points,
-    check_polygon,
-    edge_tables,
-    face_normals,
-    polygon_edges,
-)
+from precompute.cagetables import bounding_box, edge_tables, face_normals, polygon_edges
 
 
 @pytest.mark.parametrize("name", PAIR_NAMES)
@@ -42,7 +34,7 @@ def test_face_normals_flags_degenerate_faces():
     assert face_normals(V, F, 1e-12)[1].tolist() == [True, True, True]
 
 
-def test_checks_and_frames():
+def test_frames():
     center, diag = bounding_box(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]))
     np.testing.assert_allclose(center, [1.0, 0.5])
     assert diag == pytest.approx(np.sqrt(5.0))
@@ -50,14 +42,3 @@ def test_checks_and_frames():
         bounding_box(np.ones((3, 3)))
     Q = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     np.testing.assert_array_equal(polygon_edges(Q), [[1.0, 0.0], [-1.0, 1.0], [0.0, -1.0]])
-    assert check_points([[1, 2, 3]], 3).dtype == np.float64
-    with pytest.raises(ValueError, match="points"):
-        check_points(np.zeros((4, 2)), 3)
-    with pytest.raises(ValueError, match="polygon"):
-        check_polygon(np.zeros((2, 2)))
-    V = np.eye(3)
-    V_, F_ = check_cage_3d(V, [[0, 1, 2]])
-    assert F_.dtype == np.int64 and V_.flags.c_contiguous
-    for faces in ([[0, 1, 3]], [[-1, 1, 2]], np.zeros((0, 3), int), [[0, 1]]):
-        with pytest.raises(ValueError, match="cage_faces"):
-            check_cage_3d(V, faces)

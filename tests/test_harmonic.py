@@ -233,7 +233,7 @@ def test_real_pairs_quality(name):
 
 def test_too_large_grid_is_refused_with_the_number():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match=r"--grid 4000: .* GiB .*--grid \d+") as err:
+    with pytest.raises(InputError, match=r"grid=4000: .* GiB .*grid of \d+ cells") as err:
         harmonic_3d(P, V, F, grid=4000)
     message = str(err.value)
     shape = tuple(int(n) for n in re.search(r"(\d+)x(\d+)x(\d+) grid", message).groups())
@@ -255,5 +255,5 @@ def test_memory_estimate_grows_with_grid_and_vertices():
 
 def test_bad_grid_is_an_input_error():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match="--grid"):
+    with pytest.raises(InputError, match="grid=2: use at least 4 cells"):
         harmonic_3d(P, V, F, grid=2)

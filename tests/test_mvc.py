@@ -8,7 +8,7 @@ check: brute-force integration of the definition over the sphere (circle) of dir
 import numpy as np
 import pytest
 from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
-from precompute.cage import polygon_signed_area
+from precompute.geometry2d import signed_area
 from precompute.io import load_polygon
 
 from precompute.mvc import mvc_2d, mvc_3d
@@ -287,7 +287,7 @@ def _polygons():
 
 def test_image_polygons_run_clockwise_in_y_up():
     polys = {p.stem: load_polygon(p) for p in sorted(data_file(IMAGES_DIR).glob("*.txt"))}
-    assert polys and all(polygon_signed_area(P) < 0 for P in polys.values())
+    assert polys and all(signed_area(P) < 0 for P in polys.values())
 
 
 @pytest.mark.parametrize("name", sorted(_polygons()))
@@ -309,7 +309,7 @@ def test_polygon_points_near_and_on_edges_and_vertices(name):
     P = _polygons()[name]
     rng = np.random.default_rng(8)
     edge = np.roll(P, -1, axis=0) - P
-    inward = _unit(np.c_[-edge[:, 1], edge[:, 0]]) * np.sign(polygon_signed_area(P))
+    inward = _unit(np.c_[-edge[:, 1], edge[:, 0]]) * np.sign(signed_area(P))
     t = rng.random((len(P), 1))
     on_edge = P + t * edge
     d = 1e-7 * _diag(P)

@@ -15,7 +15,7 @@ from precompute.warp import grid_layout, warp_image
 from precompute.winding import winding_number_2d
 from viewer.cli import main
 from viewer.deformer import Deformer
-from viewer.image2d import ImageWarp, check_image_matches, inside_polygon, sort_triangles
+from viewer.image2d import ImageWarp, check_image_matches, sort_triangles
 
 DEMO = ROOT / "assets" / "demo"
 METHODS = ["mvc", "harmonic", "green"]
@@ -216,14 +216,6 @@ def test_3d_weights_are_refused(gl_ctx):
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def test_crossing_test_agrees_with_the_winding_number():
-    _, rest, bent = scene("demo")
-    points = np.random.default_rng(2).uniform(-20.0, 280.0, (5000, 2))
-    for polygon in (rest, bent, bent[::-1]):
-        inside, far = inside_and_far(points, polygon, 1e-6)
-        np.testing.assert_array_equal(inside_polygon(points, polygon)[far], inside[far])
 
 
 def test_triangles_are_sorted_by_where_they_lie():

@@ -4,7 +4,7 @@ import pytest
 from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
 from precompute import io
 
-from precompute.winding import polygon_orientation, winding_number_2d, winding_number_3d
+from precompute.winding import winding_number_2d, winding_number_3d
 
 TOL = 1e-9
 
@@ -57,7 +57,6 @@ def test_winding_2d_non_convex_and_orientation():
     expected = np.array([1.0, 0.0, 1.0, 1.0])
     for P in (U, U[::-1].copy()):
         np.testing.assert_allclose(winding_number_2d(X, P), expected, atol=TOL)
-    assert polygon_orientation(U) == 1.0 and polygon_orientation(U[::-1]) == -1.0
     # On the boundary: the inside limit, for both orientations.
     on_edge = np.array([[1.5, 0.0], [2.0, 2.0]])
     for P in (U, U[::-1].copy()):

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precompute.checks import check_positive
 from precompute.errors import InputError
 from precompute.io import atomic_write, save_image
 
@@ -193,8 +194,7 @@ def export(sequence, render, folder, gif_path=None, fps=24):
 
     if len(sequence) < 2:
         raise InputError("exporting needs at least two keyframes (K adds the current pose)")
-    if not fps > 0:
-        raise InputError(f"--fps {fps}: give a positive number of frames per second")
+    fps = check_positive(fps, "fps")
     folder = Path(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -149,33 +149,36 @@ def parse_camera(text):
         try:
             spec = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise InputError(f"--camera: not valid JSON ({exc.msg})") from None
+            raise _bad(f"not valid JSON ({exc.msg})", text) from None
         unknown = set(spec) - {"eye", "target", "up", "fov"}
         if unknown:
-            raise InputError(f"--camera: unknown key {sorted(unknown)[0]!r}; use eye, target, "
-                             "up, fov")
+            raise _bad(f"unknown key {sorted(unknown)[0]!r}; use eye, target, up, fov", text)
         if "eye" not in spec or "target" not in spec:
-            raise InputError("--camera: JSON needs at least \"eye\" and \"target\"")
+            raise _bad("JSON needs at least \"eye\" and \"target\"", text)
         try:
             values = {k: np.asarray(v, dtype=np.float64) for k, v in spec.items()}
         except (TypeError, ValueError):
-            raise InputError("--camera: eye, target and up must be lists of 3 numbers") from None
+            raise _bad("eye, target and up must be lists of 3 numbers", text) from None
         for key in ("eye", "target", "up"):
             if key in values and values[key].shape != (3,):
-                raise InputError(f"--camera: {key!r} must be a list of 3 numbers")
+                raise _bad(f"{key!r} must be a list of 3 numbers", text)
         if "fov" in values and values["fov"].shape != ():
-            raise InputError("--camera: 'fov' must be one number (degrees)")
+            raise _bad("'fov' must be one number (degrees)", text)
         return Camera(eye=values["eye"], target=values["target"],
                       up=values.get("up", np.array([0.0, 1.0, 0.0])),
                       fov=float(values.get("fov", FOV_DEGREES)))
     try:
         numbers = [float(v) for v in text.split(",")]
     except ValueError:
-        raise InputError(f"--camera {text!r}: expected comma-separated numbers or JSON; "
-                         f"{CAMERA_HELP}") from None
+        raise _bad(f"expected comma-separated numbers or JSON; {CAMERA_HELP}", text) from None
     if len(numbers) not in (6, 9, 10):
-        raise InputError(f"--camera: got {len(numbers)} numbers, expected 6 (eye, target), "
-                         "9 (+ up) or 10 (+ fov)")
+        raise _bad(f"got {len(numbers)} numbers, expected 6 (eye, target), 9 (+ up) or 10 "
+                   "(+ fov)", text)
     up = numbers[6:9] if len(numbers) >= 9 else (0.0, 1.0, 0.0)
     fov = numbers[9] if len(numbers) == 10 else FOV_DEGREES
     return Camera(eye=numbers[0:3], target=numbers[3:6], up=up, fov=fov)
+
+
+def _bad(problem, text):
+    """The InputError of a camera text that cannot be read."""
+    return InputError(problem, param="camera", value=text)

@@ -80,7 +80,8 @@ def weight_values(weights, vertex):
     from precompute.errors import InputError
 
     if not 0 <= vertex < weights.n_cage:
-        raise InputError(f"--color weights:{vertex}: the cage has vertices 0..{weights.n_cage - 1}")
+        raise InputError(f"the cage has vertices 0..{weights.n_cage - 1}", param="color",
+                         value=f"weights:{vertex}")
     if not weights.sparse:
         return np.ascontiguousarray(weights.vertex_weights[:, vertex], dtype=np.float32)
     hit = weights.vertex_index == vertex

@@ -153,8 +153,8 @@ class Deformer(context.GPUObjects):
             raise CapacityError(
                 f"deforming {n:,} points with {what} needs {format_bytes(total)} of GPU "
                 f"memory ({parts}), more than the {format_bytes(memory_limit)} allowed; "
-                "use sparse weights (`precompute weights ... --sparse 16`), fewer points, "
-                "or raise the limit (--gpu-memory GIB)")
+                "use sparse weights (the largest few per point), fewer points, or allow more "
+                "GPU memory")
         for layout, description in layouts.values():
             layout.check(max_size, description)
         return {name: layout for name, (layout, _) in layouts.items()}

@@ -18,7 +18,9 @@ input and with ``precompute.warp.warp_image``.
 """
 import numpy as np
 
+from precompute.checks import BOUNDARY_BOX
 from precompute.errors import InputError
+from precompute.geometry2d import boxes_meet_edges, inside_polygon
 from precompute.warp import grid_layout
 
 from . import context, shaders, textures
@@ -54,28 +56,6 @@ def check_image_matches(w, image_size, weights_name, image_name):
                      "at another resolution), or recompute the weights for this one")
 
 
-def inside_polygon(points, polygon):
-    """The crossing-number test of ``image2d.frag`` and the CPU warp, in float64.
-
-    Parameters
-    ----------
-    points : (P, 2) float64
-    polygon : (M, 2) float64
-
-    Returns
-    -------
-    (P,) bool
-    """
-    px, py = points[:, 0], points[:, 1]
-    inside = np.zeros(len(points), dtype=bool)
-    for a, b in zip(polygon, np.roll(polygon, 1, axis=0)):
-        straddles = (a[1] > py) != (b[1] > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            crossing = a[0] + (py - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-        inside ^= straddles & (px < crossing)
-    return inside
-
-
 def sort_triangles(rest_points, triangles, polygon, rest_size):
     """Where each rest triangle lies against the rest polygon (the CPU warp's rule).
 
@@ -94,17 +74,13 @@ def sort_triangles(rest_points, triangles, polygon, rest_size):
     drawn : (T,) bool, not wholly outside
     boundary : (T,) bool, meets the polygon's boundary
     """
-    eps = 1e-9 * (rest_size[0] + rest_size[1])
-    ends = np.roll(polygon, -1, axis=0)
-    edge_lo, edge_hi = np.minimum(polygon, ends), np.maximum(polygon, ends)
+    eps = BOUNDARY_BOX * (rest_size[0] + rest_size[1])
     drawn = np.empty(len(triangles), dtype=bool)
     boundary = np.empty(len(triangles), dtype=bool)
     for start in range(0, len(triangles), TRIANGLE_CHUNK):
         corners = rest_points[triangles[start:start + TRIANGLE_CHUNK]]  # (t, 3, 2)
         lo, hi = corners.min(axis=1) - eps, corners.max(axis=1) + eps
-        meets = np.zeros(len(corners), dtype=bool)
-        for e_lo, e_hi in zip(edge_lo, edge_hi):
-            meets |= ((e_hi >= lo) & (e_lo <= hi)).all(axis=1)
+        meets = boxes_meet_edges(lo, hi, polygon)
         centroid = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
         chunk = slice(start, start + len(corners))
         boundary[chunk] = meets
@@ -244,7 +220,8 @@ class ImageWarp(context.GPUObjects):
         width, height = self.image_size if size is None else (int(v) for v in size)
         limit = context.limits(self.ctx)["max_texture_size"]
         if not (1 <= width <= limit and 1 <= height <= limit):
-            raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
+            raise InputError(f"each side must be 1..{limit} pixels", param="size",
+                             value=f"{width}x{height}")
         fill = np.zeros(4) if background is None else np.asarray(background, np.float64)
         if fill.shape != (4,) or not ((fill >= 0) & (fill <= 255)).all():
             raise ValueError(f"background must be 4 values 0..255, got {background!r}")

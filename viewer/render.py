@@ -197,7 +197,8 @@ class Offscreen(context.GPUObjects):
         width, height = (int(v) for v in size)
         limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
         if not (1 <= width <= limit and 1 <= height <= limit):
-            raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
+            raise InputError(f"each side must be 1..{limit} pixels", param="size",
+                             value=f"{width}x{height}")
         self.ctx = ctx
         self.size = (width, height)
         self.samples = min(int(samples), ctx.max_samples) if samples else 0

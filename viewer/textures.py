@@ -70,7 +70,7 @@ class Layout:
             raise CapacityError(
                 f"{what} need a texture of {self.width} x {self.height:,} texels, beyond "
                 f"this GPU's maximum texture size {max_texture_size}; use fewer points or "
-                "sparse weights (`precompute weights ... --sparse 16`)")
+                "sparse weights (the largest few per point)")
 
 
 def texture_width(max_texture_size):

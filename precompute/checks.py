@@ -1,0 +1,197 @@
+"""Input checks and the tolerances of the package, each rule written once.
+
+Every check raises ``precompute.errors.InputError`` naming the array or the parameter at
+fault (``param``), never a command-line option. Every tolerance is relative (to a bounding
+box, an edge, a face's longest side), so that a model gives the same answers at any scale.
+
+The kernels take these tolerances as arguments and never read them as globals: numba
+caches a compiled kernel per source file, and a global read from another module would be
+frozen into a kernel cached before it changed.
+"""
+import math
+import numbers
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "BOUNDARY_BOX",
+    "DEGENERATE_FACE",
+    "DEGENERATE_FACE_GREEN",
+    "FLAT_EXTENT",
+    "NEAR_PLANE",
+    "ON_CAGE",
+    "POINTS_MATCH",
+    "RENORMALISE_MIN",
+    "WELD",
+    "ZERO_FACE_AREA",
+    "ZERO_POLYGON_AREA",
+    "check_cage_3d",
+    "check_count",
+    "check_extent",
+    "check_finite",
+    "check_points",
+    "check_polygon",
+    "check_positive",
+]
+
+# --------------------------------------------------------------------------- tolerances
+
+# A point closer than this to the cage (relative to its bounding-box diagonal; Green's
+# edge integrals: relative to the edge) is on it and gets the cage's inside limit. MVC's
+# half-angle sums keep a few 1e-15 down to it; Green's face terms are ill-conditioned this
+# close to an edge (their error grows like 1e-17 over the distance), so there the limit is
+# the better value.
+ON_CAGE = 1e-13
+
+# A kernel drops a face when twice its area is below this times its longest side squared.
+# MVC only needs the face's normal direction, which holds down to rounding; Green divides
+# by the area (its face weights carry 1 / (8 pi area)), so a sliver is dropped sooner
+# there, before that division amplifies the cross product's rounding.
+DEGENERATE_FACE = 1e-14
+DEGENERATE_FACE_GREEN = 1e-10
+
+# MVC drops a face whose plane passes within this times the point's distance to the face
+# (the point outside it): its contribution is of that order, its evaluation costs 1e-16
+# over that distance in cancellation (``precompute.mvc``).
+NEAR_PLANE = 1e-8
+
+# A cage face with less area than this times the cage's bounding-box diagonal squared is
+# refused as zero-area (the cage check, which looks at the whole cage).
+ZERO_FACE_AREA = 1e-14
+
+# A polygon with less area than this times its largest extent squared has zero area.
+ZERO_POLYGON_AREA = 1e-12
+
+# A cage thinner than this times its largest extent along some axis is flat.
+FLAT_EXTENT = 1e-12
+
+# OBJ vertices closer than this times the bounding-box diagonal are one vertex.
+WELD = 1e-9
+
+# Weights belong to a model when their points match its vertices within this times the
+# model's largest extent.
+POINTS_MATCH = 1e-9
+
+# Sparse weights of a point are renormalised only where the kept ones sum to more than
+# this in magnitude (where they cancel, renormalising would blow them up).
+RENORMALISE_MIN = 1e-12
+
+# The 2D warp tests a triangle's box against the polygon's edges with this slack times
+# the image's width plus height, on the CPU and in the viewer alike.
+BOUNDARY_BOX = 1e-9
+
+
+# ------------------------------------------------------------------------------- arrays
+
+
+def check_finite(array, name):
+    """Refuse an array holding NaN or infinite values.
+
+    Parameters
+    ----------
+    array : ndarray of floats
+    name : str, what to call it in the message
+
+    Returns
+    -------
+    ``array`` unchanged
+    """
+    if not np.isfinite(array).all():
+        raise InputError(f"{name}: holds NaN or infinite values")
+    return array
+
+
+def check_points(points, dim, name="points"):
+    """``points`` as a contiguous finite (N, dim) float64 array.
+
+    Raises
+    ------
+    InputError
+        For another shape or a NaN or infinite coordinate.
+    """
+    P = np.ascontiguousarray(points, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != dim:
+        raise InputError(f"{name} must have shape (N, {dim}), got {P.shape}")
+    return check_finite(P, name)
+
+
+def check_cage_3d(cage_vertices, cage_faces):
+    """Contiguous finite ``(M, 3) float64`` vertices and ``(K, 3) int64`` faces, K > 0,
+    every index a vertex.
+
+    Raises
+    ------
+    InputError
+        For another shape, no faces, a face index outside the vertices or a NaN or
+        infinite coordinate.
+    """
+    V = check_points(cage_vertices, 3, "cage_vertices")
+    F = np.ascontiguousarray(cage_faces, dtype=np.int64)
+    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] == 0:
+        raise InputError(f"cage_faces must have shape (K, 3) with K > 0, got {F.shape}")
+    if F.min() < 0 or F.max() >= V.shape[0]:
+        raise InputError("cage_faces index a vertex outside cage_vertices")
+    return V, F
+
+
+def check_polygon(polygon):
+    """``polygon`` as a contiguous finite (M, 2) float64 array, M >= 3.
+
+    Raises
+    ------
+    InputError
+        For another shape, fewer than 3 vertices or a NaN or infinite coordinate.
+    """
+    Q = check_points(polygon, 2, "polygon")
+    if Q.shape[0] < 3:
+        raise InputError(f"polygon must have shape (M, 2) with M >= 3, got {Q.shape}")
+    return Q
+
+
+def check_extent(vertices):
+    """Refuse a cage (or polygon) that is flat along some axis: it encloses nothing.
+
+    Parameters
+    ----------
+    vertices : (M, dim) float64, finite
+    """
+    extent = vertices.max(axis=0) - vertices.min(axis=0)
+    if not (extent > FLAT_EXTENT * max(float(extent.max()), 1e-300)).all():
+        raise InputError("the cage is flat (zero extent along an axis); it must enclose a "
+                         "volume (an area in 2D)")
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+def check_count(value, param, minimum, what="", maximum=None):
+    """An integer parameter in ``minimum..maximum``, as an int.
+
+    Parameters
+    ----------
+    value : the parameter's value (an int; bools and floats are refused)
+    param : str, the parameter's name
+    minimum : int
+    what : str, what the count counts, for the message (e.g. ``"cells"``)
+    maximum : int, optional
+    """
+    unit = f" {what}" if what else ""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"must be a whole number{unit}", param=param, value=value)
+    if value < minimum or (maximum is not None and value > maximum):
+        bound = f"at least {minimum}" if maximum is None else f"{minimum} to {maximum}"
+        raise InputError(f"use {bound}{unit}", param=param, value=value)
+    return int(value)
+
+
+def check_positive(value, param):
+    """A finite, positive number parameter, as a float."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError("must be a number", param=param, value=value) from None
+    if not (math.isfinite(number) and number > 0.0):
+        raise InputError("must be a finite positive number", param=param, value=value)
+    return number
