@@ -262,7 +262,7 @@ def test_too_much_memory_is_refused_with_sizes(gl_ctx):
         Deformer(gl_ctx, _huge_weights(10_000_000, 4096), np.zeros((0, 3)), path="shader")
     message = str(err.value)
     assert "10,000,000 points" in message and "4096 cage vertices" in message
-    assert "GiB" in message and "--sparse" in message
+    assert "GiB" in message and "sparse weights" in message and "--" not in message
 
 
 @pytest.mark.gl

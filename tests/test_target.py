@@ -57,5 +57,5 @@ def test_render_binds_the_previous_framebuffer_again(gl_ctx):
 def test_size_is_checked_against_the_driver(gl_ctx):
     limit = int(gl_ctx.info["GL_MAX_TEXTURE_SIZE"])
     for size in ((0, 8), (8, limit + 1)):
-        with pytest.raises(InputError, match="--size"):
+        with pytest.raises(InputError, match=rf"size='{size[0]}x{size[1]}': each side must be 1"):
             RenderTarget(gl_ctx, size)
