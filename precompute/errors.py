@@ -7,6 +7,8 @@ exit code: for an error about a parameter (``param``) they name their own option
 (``precompute.cli.error_line``).
 """
 
+__all__ = ["InputError"]
+
 
 class InputError(ValueError):
     """Bad user input: ``str(err)`` is the one-line message.
