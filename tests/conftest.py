@@ -1,38 +1,29 @@
-"""Shared test fixtures: where the real models live, and small loaders for them."""
+"""Shared test fixtures: the test cases (``cases``), the headless GL context, windows."""
 import contextlib
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA_DIR = Path(os.environ.get("CAGEDEFORM_DATA", ROOT.parent / "shared" / "data"))
-MODELS_DIR = DATA_DIR / "models"
-IMAGES_DIR = DATA_DIR / "images"
-PAIR_NAMES = ["bar", "streetlamp", "umbrella", "gargoyle", "hand_bones", "giraffe", "animal"]
+from cases import (DEMO, EXTRA_IMAGES, EXTRA_PAIRS, IMAGE_NAMES, PAIR_NAMES, PROCEDURAL, ROOT,
+                   image_file, load_pair, pair_paths)
+
+__all__ = ["DEMO", "EXTRA_IMAGES", "EXTRA_PAIRS", "IMAGE_NAMES", "PAIR_NAMES", "PROCEDURAL",
+           "ROOT", "image_file", "load_pair", "pair_paths"]
+
 # .ci/test sets CAGEDEFORM_STRICT=1 after .ci/setup installed EGL and Xvfb: there a test may
-# not skip for want of them. The test data is beside the checkout in CI (CI=true) only.
+# not skip for want of them.
 STRICT = os.environ.get("CAGEDEFORM_STRICT") == "1"
-IN_CI = os.environ.get("CI") == "true"
 
 
 def missing(reason, required=None):
-    """Skip a test whose environment lacks something (a GL driver, a display, the test
-    data), saying what; fail instead where it is ``required`` (default: under STRICT), so
-    CI never passes by skipping."""
+    """Skip a test whose environment lacks something (a GL driver, a display), saying what;
+    fail instead where it is ``required`` (default: under STRICT), so CI never passes by
+    skipping."""
     if (STRICT if required is None else required):
         pytest.fail(f"{reason} (required here)", pytrace=False)
     pytest.skip(reason)
-
-
-def data_file(path):
-    """``path`` if the test data holds it, else a skip naming it (a failure in CI)."""
-    path = Path(path)
-    if not path.exists():
-        missing(f"test data {path} is not present (set CAGEDEFORM_DATA)", required=IN_CI)
-    return path
 
 
 class ProgressCounter:
@@ -54,21 +45,6 @@ def load_raw(path):
     return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
 
 
-def pair_paths(name):
-    folder = data_file(MODELS_DIR / name)
-    return folder / "model.obj", folder / "cage.obj"
-
-
-def load_pair(name):
-    """(model_vertices, model_faces, cage_vertices, cage_faces), the cage welded."""
-    from precompute.io import load_cage, load_mesh
-
-    model_path, cage_path = pair_paths(name)
-    V, F = load_mesh(model_path)
-    cage = load_cage(cage_path)
-    return V, F, cage.vertices, cage.faces
-
-
 # ---------------------------------------------------------------------------------------
 # OpenGL: one headless context per test session (per xdist worker)
 
@@ -88,10 +64,13 @@ def gl_ctx():
 
 @pytest.fixture(autouse=True)
 def _gl_error_check(request):
-    """Tests that use ``gl_ctx`` run with it current and start and end with no GL error."""
+    """Tests that use ``gl_ctx`` run with it current and start and end with no GL error;
+    after each, the context's state goes back to the defaults (``glstate.reset``), so no
+    test sees what another left bound or enabled."""
     if "gl_ctx" not in request.fixturenames:
         yield
         return
+    from glstate import reset
     from viewer.context import make_current
 
     ctx = request.getfixturevalue("gl_ctx")
@@ -101,7 +80,9 @@ def _gl_error_check(request):
     yield
     make_current(ctx)
     after = ctx.error
+    reset(ctx)
     assert after == "GL_NO_ERROR", f"the test left a GL error: {after}"
+    assert ctx.error == "GL_NO_ERROR", "putting the GL state back raised a GL error"
 
 
 # ---------------------------------------------------------------------------------------

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import IMAGES_DIR, ROOT, data_file
+from conftest import ROOT, image_file
 from precompute import io
 from precompute.bind import compute_coordinates
 from precompute.cli import main
@@ -18,18 +18,18 @@ METHODS = ["mvc", "harmonic", "green"]
 # ----------------------------------------------------------------------------- polygons
 
 
-def test_circle_and_rect_run_like_the_shared_polygons():
-    shared = io.load_polygon(data_file(IMAGES_DIR / "checkerboard_tight_polygon.txt"))
-    assert signed_area(shared) < 0
+def test_circle_and_rect_run_like_the_test_polygons():
+    tight = io.load_polygon(image_file("checkerboard_tight_polygon.txt"))
+    assert signed_area(tight) < 0
     circle = circle_polygon(100.0, 50.0, 20.0, 12)
     np.testing.assert_allclose(np.linalg.norm(circle - [100.0, 50.0], axis=1), 20.0)
     np.testing.assert_allclose(circle[0], [120.0, 50.0])
     assert signed_area(circle) < 0
-    # the shared files are rectangles with 2 points per side, starting top-left, going down
-    np.testing.assert_array_equal(rect_polygon(32, 32, 480, 480, 8), shared)
-    np.testing.assert_array_equal(rect_polygon(480, 480, 32, 32), shared)
-    earth = io.load_polygon(data_file(IMAGES_DIR / "earth_polygon.txt"))
-    np.testing.assert_allclose(rect_polygon(-16, -16, 1040, 1040, 12), earth, atol=0.34)
+    # the test polygons are rectangles with 2 points per side, starting top-left, going down
+    np.testing.assert_array_equal(rect_polygon(32, 32, 480, 480, 8), tight)
+    np.testing.assert_array_equal(rect_polygon(480, 480, 32, 32), tight)
+    terrain = io.load_polygon(image_file("terrain_polygon.txt"))
+    np.testing.assert_allclose(rect_polygon(-16, -16, 656, 496, 12), terrain, rtol=0, atol=1e-12)
 
 
 def test_polygon_command_writes_a_valid_polygon(tmp_path, capsys):
@@ -122,7 +122,7 @@ def test_deform_command_writes_the_reference_warp(tmp_path, method):
 
 # ----------------------------------------------------------------------------- angles
 
-BOARD = np.arange(64.0, 449.0, 64.0)  # the squares' corners (shared data README)
+BOARD = np.arange(64.0, 449.0, 64.0)  # the squares' corners (the test checkerboard)
 STEP = 2.0  # px along each square edge from its corner: the local edge direction
 HC_GRID = 128  # cells of the harmonic solve over the polygon (about 4 px)
 
@@ -154,7 +154,7 @@ def corner_angles(method, rest_polygon, bent_polygon):
 
 
 def test_green_keeps_the_squares_square(record_property):
-    rest = io.load_polygon(data_file(IMAGES_DIR / "checkerboard_polygon.txt"))
+    rest = io.load_polygon(image_file("checkerboard_polygon.txt"))
     np.testing.assert_array_equal(rest[4:7], [[528, 528], [528, 256], [528, -16]])
     bent = rest.copy()
     bent[5, 0] -= 0.15 * (rest[4, 1] - rest[6, 1])  # the right side's midpoint, 15 % inwards

@@ -88,10 +88,12 @@ def test_streamed_bind_never_holds_the_dense_matrix(monkeypatch):
     assert sum(seen) == len(points) and max(seen) == 256
 
 
-@pytest.mark.parametrize("k", [0, -3, 2.5, True])
-def test_sparse_needs_a_positive_k(k):
+@pytest.mark.parametrize("k, problem", [(0, "use at least 1"), (-3, "use at least 1"),
+                                        (2.5, "must be a whole number"),
+                                        (True, "must be a whole number")])
+def test_sparse_needs_a_positive_k(k, problem):
     points, cage = demo_pair(3)
-    with pytest.raises(io.InputError, match="--sparse"):
+    with pytest.raises(io.InputError, match=f"sparse={k!r}: {problem}"):
         bind("mvc", points, cage, sparse=k)
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from conftest import load_pair, pair_paths
+from conftest import PAIR_NAMES, load_pair, pair_paths
 from precompute import io
 from precompute.cage import (cage_problems, check_cage, closest_faces, self_intersections,
                              signed_volume, vertex_normals)
@@ -135,14 +135,14 @@ def test_vertex_normals_of_a_box_point_out():
 # ------------------------------------------------------------------ the report
 
 
-def test_reference_cages_pass():
-    for name in ("bar", "giraffe"):
-        model_v, _, cage_v, cage_f = load_pair(name)
-        report = check_cage(cage_v, cage_f, model_v)
-        assert report["problems"] == [], report["problems"]
-        assert report["outward"] and report["inside_fraction"] == 1.0
-        assert report["self_intersections"] == 0 and report["components"] == 1
-        json.dumps(report)
+@pytest.mark.parametrize("name", PAIR_NAMES)
+def test_reference_cages_pass(name):
+    model_v, _, cage_v, cage_f = load_pair(name)
+    report = check_cage(cage_v, cage_f, model_v)
+    assert report["problems"] == [], report["problems"]
+    assert report["outward"] and report["inside_fraction"] == 1.0
+    assert report["self_intersections"] == 0 and report["components"] == 1
+    json.dumps(report)
 
 
 def test_inward_cage_is_only_a_warning():
@@ -208,7 +208,8 @@ def test_check_cage_passes_a_good_cage(tmp_path, capsys):
     model_path, cage_path = pair_paths("bar")
     assert main(["check-cage", str(cage_path), "--model", str(model_path)]) == 0
     out = capsys.readouterr().out
-    assert "usable: yes" in out and "386 of 386" in out
+    n = len(load_pair("bar")[0])
+    assert "usable: yes" in out and f"{n} of {n}" in out
     v, f = _box()
     assert main(["check-cage", _write(tmp_path / "box.obj", v, f), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

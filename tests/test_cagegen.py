@@ -30,7 +30,8 @@ def generated():
 
 
 @pytest.mark.parametrize("kind", sorted(KIND_PARAMS))
-@pytest.mark.parametrize("name", PAIR_NAMES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=[] if n == "bar" else [pytest.mark.slow])
+                                  for n in PAIR_NAMES])
 def test_generated_cage_is_usable(name, kind, generated):
     vertices, _, cage = generated(name, kind)
     report = check_cage(cage.vertices, cage.faces, vertices)
@@ -53,9 +54,9 @@ def test_generated_cage_is_usable(name, kind, generated):
 def test_inflate_uses_the_model_when_it_can(generated):
     _, _, bar = generated("bar", "inflate")
     assert bar.info["base"] == "model" and bar.notes == []
-    _, _, umbrella = generated("umbrella", "inflate")
-    assert umbrella.info["base"] == "hull"
-    assert "not one closed manifold piece" in umbrella.notes[0]
+    _, _, parts = generated("parts", "inflate")
+    assert parts.info["base"] == "hull"
+    assert "not one closed manifold piece" in parts.notes[0]
 
 
 # ------------------------------------------------------------------ box

@@ -38,7 +38,8 @@ def test_arrays_are_checked_for_shape_and_finiteness():
 def test_parameters_name_themselves_not_an_option():
     assert check_count(np.int64(5), "grid", 4) == 5
     assert check_positive("0.5", "margin") == 0.5
-    refusals = [(lambda: check_count(0, "sparse", 1, "weights"), "sparse=0: use at least 1 weights"),
+    refusals = [(lambda: check_count(0, "sparse", 1, "weights"),
+                 "sparse=0: use at least 1 weights"),
                 (lambda: check_count(9, "count", 3, maximum=8), "count=9: use 3 to 8"),
                 (lambda: check_count(True, "grid", 4), "grid=True: must be a whole number"),
                 (lambda: check_count(4.0, "grid", 4), "grid=4.0: must be a whole number"),

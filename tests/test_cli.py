@@ -56,6 +56,7 @@ def test_weights_info_deform(demo_weights, tmp_path, capsys):
     np.testing.assert_allclose(io.load_mesh(rest)[0], model_v, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_sparse_and_float64(tmp_path):
     out = tmp_path / "s.npz"
     assert main(["weights", str(DEMO / "model.obj"), str(DEMO / "cage.obj"), "-m", "mvc",

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import load_pair
+from glstate import name_exists, owned_objects, reset
 from precompute import deform as cpu
 from precompute.bind import bind, sparsify
 from precompute.errors import InputError
@@ -67,7 +68,7 @@ def random_weights(n, m, rng):
     return w
 
 
-CASES = [("bar", "mvc"), ("gargoyle", "mvc"), ("bar", "green"), ("gargoyle", "green"),
+CASES = [("bar", "mvc"), ("blob", "mvc"), ("bar", "green"), ("blob", "green"),
          ("bar", "harmonic")]
 
 
@@ -117,7 +118,7 @@ def test_gpu_positions_match_cpu(gl_ctx, name, method, form):
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("name,method", [("bar", "mvc"), ("gargoyle", "green")])
+@pytest.mark.parametrize("name,method", [("bar", "mvc"), ("blob", "green")])
 def test_gpu_normals_match_cpu_normals_of_deformed_mesh(gl_ctx, name, method):
     V, F, w = bound(name, method)
     moved = moved_cage(w.cage_vertices, seed=3)
@@ -132,7 +133,7 @@ def test_gpu_normals_match_cpu_normals_of_deformed_mesh(gl_ctx, name, method):
 @pytest.mark.gl
 @pytest.mark.parametrize("form", ["dense", "sparse"])
 def test_cpu_path_matches_shader_path(gl_ctx, form):
-    V, F, w = bound("gargoyle", "green")
+    V, F, w = bound("blob", "green")
     if form == "sparse":
         w = as_sparse(w)
     moved = moved_cage(w.cage_vertices, seed=5)
@@ -192,7 +193,7 @@ def test_synthetic_large_sparse(gl_ctx, green, monkeypatch):
 @pytest.mark.gl
 def test_small_texture_limit_wraps_every_table(gl_ctx):
     """A fake 256-texel limit: every table (weights, adjacency) wraps over many rows."""
-    V, F, w = bound("gargoyle", "green")
+    V, F, w = bound("lprism", "green")
     moved = moved_cage(w.cage_vertices, seed=7)
     with Deformer(gl_ctx, w, F, path="shader", max_texture_size=256) as d:
         assert d.width == 256 and d._layouts["incident"].height > 1
@@ -237,12 +238,18 @@ def test_auto_path_on_software_renderer_is_measured(gl_ctx):
 
 
 @pytest.mark.gl
-def test_release_twice_is_harmless(gl_ctx):
+def test_release_frees_every_gl_object(gl_ctx):
     V, F, w = bound("bar", "mvc")
     d = Deformer(gl_ctx, w, F, path="shader")
     d.update()
+    owned = owned_objects(d)
+    kinds = {type(o).__name__ for o in owned}
+    assert {"Buffer", "Texture", "Program"} <= kinds, kinds
+    assert all(name_exists(o) for o in owned)
     d.release()
-    d.release()
+    reset(gl_ctx)  # a program still in use is only flagged for deletion
+    assert not [o for o in owned if context.is_live(o) or name_exists(o)]
+    d.release()  # a second release finds nothing left to free
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Green coordinates: reproduction, similarity invariance, conformality, quadrature, robustness."""
 import numpy as np
 import pytest
-from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
+from conftest import IMAGE_NAMES, PAIR_NAMES, ProgressCounter, image_file, load_pair
 
 from precompute import io
 from precompute.green import (
@@ -16,11 +16,11 @@ from precompute.mvc import mvc_2d
 from precompute.winding import winding_number_2d, winding_number_3d
 
 REPRO_TOL = 1e-9  # relative to the cage diagonal
-POLYGON_FILES = ["checkerboard_polygon.txt", "checkerboard_tight_polygon.txt", "earth_polygon.txt"]
+POLYGON_FILES = ["checkerboard_tight_polygon.txt", *(f"{n}_polygon.txt" for n in IMAGE_NAMES)]
 
 
 def load_polygon(name):
-    return io.load_polygon(data_file(IMAGES_DIR / name))
+    return io.load_polygon(image_file(name))
 
 
 def unit_normals(V, F):
@@ -119,7 +119,7 @@ def test_reproduction_2d_polygons(name, reverse):
 
 
 def test_2d_weights_follow_file_order():
-    P = load_polygon("earth_polygon.txt")
+    P = load_polygon("terrain_polygon.txt")
     X = grid_inside(P, 15, margin=1.0)
     phi, psi = green_2d(X, P)
     phi_r, psi_r = green_2d(X, P[::-1].copy())
@@ -132,7 +132,7 @@ def test_2d_weights_follow_file_order():
 # ----------------------------------------------------------------------------- invariance
 
 
-@pytest.mark.parametrize("name", ["bar", "gargoyle", "hand_bones"])
+@pytest.mark.parametrize("name", ["bar", "lprism", "blob"])
 def test_similarity_invariance_3d(name):
     X, CV, CF = sample_model(name, n=500)
     rng = np.random.default_rng(1)
@@ -145,7 +145,7 @@ def test_similarity_invariance_3d(name):
 
 
 def test_similarity_invariance_2d():
-    P = load_polygon("earth_polygon.txt")
+    P = load_polygon("terrain_polygon.txt")
     X = grid_inside(P, 30, margin=1.0)
     rng = np.random.default_rng(2)
     R, c, t = random_rotation(rng, 2), 0.37, np.array([12.0, -40.0])
@@ -354,7 +354,7 @@ def near_face_points(V, F, deltas):
     return np.vstack([foot - delta * d * n for foot in feet for delta in deltas] + [c])
 
 
-@pytest.mark.parametrize("name", ["bar", "giraffe"])
+@pytest.mark.parametrize("name", ["bar", "blob"])
 def test_points_near_faces_3d(name):
     _, CV, CF = sample_model(name, n=1)
     X = near_face_points(CV, CF, [1e-8, 1e-10, 1e-12])
@@ -377,7 +377,7 @@ def test_points_near_faces_of_non_convex_cage():
 
 def test_points_on_the_cage_3d():
     """Cage vertices, points on edges and face centroids take the inside limit."""
-    for V, F in (sample_model("hand_bones", n=1)[1:], l_prism()[:2]):
+    for V, F in (sample_model("blob", n=1)[1:], l_prism()[:2]):
         E = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
         X = np.vstack([V, 0.5 * (V[E[:, 0]] + V[E[:, 1]]), 0.3 * V[E[:, 0]] + 0.7 * V[E[:, 1]],
                        V[F].mean(1)])
@@ -402,7 +402,7 @@ def test_points_on_the_polygon_2d(reverse):
 
 
 def test_points_near_edges_2d():
-    P = load_polygon("earth_polygon.txt")
+    P = load_polygon("terrain_polygon.txt")
     Q = np.roll(P, -1, axis=0)
     n = edge_normals(P)
     X = np.vstack([0.5 * (P + Q) - delta * diag(P) * n for delta in (1e-8, 1e-10, 1e-12, 0.0)]
@@ -416,7 +416,7 @@ def test_points_near_edges_2d():
 
 
 def test_exterior_extension_3d():
-    _, CV, CF = sample_model("hand_bones", n=1)
+    _, CV, CF = sample_model("blob", n=1)
     rng = np.random.default_rng(3)
     d = diag(CV)
     X = CV.mean(0) + rng.normal(size=(300, 3)) * d
@@ -460,7 +460,7 @@ def test_exterior_extension_2d(reverse):
 
 
 def test_chunks_and_progress():
-    X, CV, CF = sample_model("streetlamp", n=300)
+    X, CV, CF = sample_model("parts", n=300)
 
     bar = ProgressCounter()
     phi, psi = green_3d(X, CV, CF, progress=bar, chunk=64)
@@ -468,7 +468,7 @@ def test_chunks_and_progress():
     assert bar.n == X.shape[0]
     np.testing.assert_array_equal(phi, phi1)
     np.testing.assert_array_equal(psi, psi1)
-    P = load_polygon("earth_polygon.txt")
+    P = load_polygon("terrain_polygon.txt")
     bar2 = ProgressCounter()
     G = grid_inside(P, 20, margin=1.0)
     green_2d(G, P, progress=bar2, chunk=7)

@@ -172,6 +172,7 @@ def converging(values):
     return diffs
 
 
+@pytest.mark.slow
 def test_convergence_l_shape_2d():
     points = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [0.9, 0.9], [0.25, 1.75],
                        [1.2, 0.8]])
@@ -179,6 +180,7 @@ def test_convergence_l_shape_2d():
     converging([harmonic_2d(points, P, grid=g)[0] for g in (32, 64, 128, 256)])
 
 
+@pytest.mark.slow
 def test_convergence_l_box_3d():
     V, F = l_box()
     points = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.3], [0.5, 1.5, 0.7], [0.8, 0.8, 0.5]])
@@ -216,6 +218,7 @@ def test_locality_u_shape_3d():
 # -------------------------------------------------------------------------- real pairs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PAIR_NAMES)
 def test_real_pairs_quality(name):
     V, _, CV, CF = load_pair(name)

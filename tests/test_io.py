@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import pair_paths
+from conftest import load_pair
 from precompute import io
 from precompute.errors import InputError
 
@@ -48,11 +48,15 @@ def test_weld_keeps_first_appearance_order():
     np.testing.assert_array_equal(faces, [[0, 1, 2], [0, 1, 2]])
 
 
-def test_giraffe_cage_is_welded_and_deformed_raw_layout_maps():
-    _, cage_path = pair_paths("giraffe")
+def test_repeating_cage_is_welded_and_deformed_raw_layout_maps(tmp_path):
+    # the blob's cage written as a triangle soup: every face has its own three vertices
+    _, _, CV, CF = load_pair("blob")
+    cage_path = tmp_path / "soup.obj"
+    io.save_mesh(cage_path, CV[CF.ravel()], np.arange(3 * len(CF)).reshape(-1, 3))
     raw_v, _ = io.load_mesh(cage_path)
     cage = io.load_cage(cage_path)
-    assert len(cage.vertices) < len(raw_v), "the giraffe cage repeats vertices"
+    assert len(raw_v) == 3 * len(CF) and len(cage.vertices) == len(CV)
+    np.testing.assert_array_equal(cage.vertices[cage.raw_to_welded], raw_v)
     assert any("welded" in n for n in cage.notes)
     moved_raw = raw_v * 2.0 + 1.0
     moved = io.load_deformed_cage_array(moved_raw, cage.vertices, cage.raw_to_welded, "x")

@@ -1,13 +1,13 @@
 """precompute.mvc: mean value coordinates in 3D (closed triangle cages) and 2D (polygons).
 
-Properties on the real cages (partition of unity, reproduction of the points, affine
+Properties on the test cages (partition of unity, reproduction of the points, affine
 deformation), the robust cases (points on and very near a face, an edge, a vertex, in the
 plane of a face, a zero-area face), exact cases (tetrahedron, triangle), and an independent
 check: brute-force integration of the definition over the sphere (circle) of directions.
 """
 import numpy as np
 import pytest
-from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
+from conftest import IMAGE_NAMES, PAIR_NAMES, ProgressCounter, image_file, load_pair
 from precompute.geometry2d import signed_area
 from precompute.io import load_polygon
 
@@ -80,7 +80,7 @@ def test_points_near_and_on_the_cage(name, where):
 
 
 def test_on_vertex_edge_face_is_linear_interpolation():
-    _, _, V, F = load_pair("hand_bones")
+    _, _, V, F = load_pair("blob")
     rng = np.random.default_rng(2)
     W = mvc_3d(V, V, F)
     np.testing.assert_allclose(W, np.eye(len(V)), atol=1e-14)
@@ -112,7 +112,7 @@ def test_in_the_plane_of_a_face_outside_it():
 
 
 def test_affine_deformation_and_similarity_invariance():
-    model, _, V, F = load_pair("animal")
+    model, _, V, F = load_pair("blob")
     rng = np.random.default_rng(4)
     points = model[rng.choice(len(model), 500, replace=False)]
     W = mvc_3d(points, V, F)
@@ -140,7 +140,7 @@ def test_tetrahedron_gives_barycentric_coordinates():
 
 
 def test_outside_points_are_defined():
-    _, _, V, F = load_pair("gargoyle")
+    _, _, V, F = load_pair("lprism")
     rng = np.random.default_rng(6)
     lo, hi = V.min(0), V.max(0)
     points = rng.uniform(lo - (hi - lo), hi + (hi - lo), (500, 3))
@@ -200,7 +200,7 @@ def _ju_pseudocode(x, V, F):
 
 
 def test_agrees_with_the_papers_pseudocode():
-    model, _, V, F = load_pair("hand_bones")
+    model, _, V, F = load_pair("blob")
     points = model[::550]
     expected = np.array([_ju_pseudocode(p, V, F) for p in points])
     np.testing.assert_allclose(mvc_3d(points, V, F), expected, atol=1e-10)
@@ -279,14 +279,17 @@ def _star(k=7, inner=0.4):
 L_POLYGON = np.array([[0.0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]) * 50.0
 
 
+def _image_polygons():
+    names = ["checkerboard_tight_polygon", *(f"{n}_polygon" for n in IMAGE_NAMES)]
+    return {name: load_polygon(image_file(f"{name}.txt")) for name in names}
+
+
 def _polygons():
-    polys = {p.stem: load_polygon(p) for p in sorted(IMAGES_DIR.glob("*.txt"))}
-    polys.update(star=_star(), L=L_POLYGON)
-    return polys
+    return {**_image_polygons(), "star": _star(), "L": L_POLYGON}
 
 
 def test_image_polygons_run_clockwise_in_y_up():
-    polys = {p.stem: load_polygon(p) for p in sorted(data_file(IMAGES_DIR).glob("*.txt"))}
+    polys = _image_polygons()
     assert polys and all(signed_area(P) < 0 for P in polys.values())
 
 

@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, load_pair, pair_paths
+from glstate import name_exists, owned_objects, reset
 from imagecompare import assert_images_match, image_difference
 from precompute import deform as cpu
 from precompute.io import Weights, load_image, save_mesh, save_weights
 from viewer import colormap
 from viewer.camera import Camera, frame, parse_camera
+from viewer.context import is_live
 from viewer.cli import main
 from viewer.deformer import Deformer
 from viewer.render import SAMPLES, CageOverlay, Renderer, StaticSurface, ValueField
@@ -104,7 +106,7 @@ def project(camera, points, size):
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("case", ["bar-layered", "gargoyle-mvc"])
+@pytest.mark.parametrize("case", ["bar-layered", "lprism-mvc"])
 def test_shader_render_matches_cpu_render(gl_ctx, renderer, bar, case):
     draw, target = renderer
     if case == "bar-layered":
@@ -114,7 +116,7 @@ def test_shader_render_matches_cpu_render(gl_ctx, renderer, bar, case):
         from precompute.bind import bind
         from precompute.io import Cage
 
-        V, F, CV, CF = load_pair("gargoyle")
+        V, F, CV, CF = load_pair("lprism")
         w = bind("mvc", V, Cage(CV, CF, np.arange(len(CV)), []))
         moved = twist(CV, 0.8)
     camera = frame(V, target.aspect)
@@ -212,16 +214,24 @@ def test_cage_overlay_is_drawn_and_follows_the_cage(gl_ctx, renderer, bar):
 
 
 @pytest.mark.gl
-def test_every_gpu_object_releases_twice(gl_ctx, bar):
+def test_every_gpu_object_frees_what_it_made(gl_ctx, bar):
     V, F, w, _ = bar
     objects = [Renderer(gl_ctx), RenderTarget(gl_ctx, (8, 8), SAMPLES),
                RenderTarget(gl_ctx, (8, 8)), RenderTarget(gl_ctx, (8, 8), depth="texture"),
                RenderTarget(gl_ctx, (8, 8), depth=None),
                StaticSurface(gl_ctx, V, F), CageOverlay(gl_ctx, w.cage_vertices, w.cage_faces),
                ValueField(gl_ctx, V[:, 0]), Deformer(gl_ctx, w, F)]
+    owned = {type(obj).__name__: owned_objects(obj) for obj in objects}
+    assert all(owned.values()), [name for name, found in owned.items() if not found]
+    assert all(name_exists(o) for found in owned.values() for o in found)
     for obj in reversed(objects):
         obj.release()
-        obj.release()
+    reset(gl_ctx)  # a program still in use is only flagged for deletion
+    left = {name: [type(o).__name__ for o in found if is_live(o) or name_exists(o)]
+            for name, found in owned.items()}
+    assert not any(left.values()), left
+    for obj in objects:
+        obj.release()  # a second release finds nothing left to free
 
 
 def test_colormap_tables():
@@ -251,7 +261,7 @@ def test_weight_values_dense_and_sparse():
 
 
 def test_framing_shows_every_point():
-    V, F, _, _ = load_pair("gargoyle")
+    V, F, _, _ = load_pair("lprism")
     for aspect in (0.5, 1.0, 2.0):
         camera = frame(V, aspect)
         size = (int(200 * aspect), 200)
@@ -349,9 +359,9 @@ def test_cli_maps_a_deformed_cage_in_the_raw_file_layout(tmp_path, bar, capsys):
     np.testing.assert_array_equal(images[0], images[1])
 
 
-def test_cli_errors_are_one_line(tmp_path, bar_files, capsys):
+def test_cli_errors_are_one_line(tmp_path, bar, bar_files, capsys):
     model, weights, bent = bar_files
-    gargoyle = pair_paths("gargoyle")[0]
+    other = pair_paths("lprism")[0]
     flat = tmp_path / "flat.npz"
     save_weights(flat, Weights("mvc", np.zeros((4, 2)), np.eye(3)[:, :2],
                                np.arange(3, dtype=np.int32),
@@ -359,13 +369,13 @@ def test_cli_errors_are_one_line(tmp_path, bar_files, capsys):
     out = tmp_path / "x.png"
     cases = [
         (["render", model, flat, "-o", out], "2D"),
-        (["render", gargoyle, weights, "-o", out], "are not the vertices of"),
+        (["render", other, weights, "-o", out], "are not the vertices of"),
         (["render", model, weights, "-o", out, "--size", "big"], "--size"),
         (["render", model, weights, "-o", out, "--color", "weights:99"], "vertices 0..11"),
         (["render", model, weights, "-o", out, "--color", "normals"], "weights:I"),
         (["render", model, weights, "-o", out, "--camera", "1,2"], "--camera"),
         (["render", model, weights, "-o", tmp_path / "x.jpg"], "PNG"),
-        (["render", model, weights, "--cage", model, "-o", out], "has 386 vertices"),
+        (["render", model, weights, "--cage", model, "-o", out], f"has {len(bar[0])} vertices"),
         (["render", model, tmp_path / "none.npz", "-o", out], "no such file"),
     ]
     for argv, needle in cases:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import IMAGES_DIR, ROOT, data_file
+from conftest import IMAGE_NAMES, ROOT, image_file
 from imagecompare import assert_images_match
 from precompute import deform as cpu
 from precompute import grid2d, io
@@ -29,13 +29,13 @@ EDGE_PX = 1.0  # pixels this close to the polygon may go either way
 
 @lru_cache(maxsize=None)
 def scene(name):
-    """(image, rest polygon, bent polygon); the shared images downscaled 4x to stay quick."""
+    """(image, rest polygon, bent polygon); the test images downscaled 4x to stay quick."""
     if name == "demo":  # its polygon lies inside the image: the warp ends inside it
         return (io.load_image(DEMO / "checker.png"), io.load_polygon(DEMO / "polygon.txt"),
                 io.load_polygon(DEMO / "polygon_bent.txt"))
-    with Image.open(data_file(IMAGES_DIR / f"{name}.png")) as picture:
+    with Image.open(image_file(f"{name}.png")) as picture:
         image = np.asarray(picture.convert("RGBA").reduce(4))
-    rest = io.load_polygon(data_file(IMAGES_DIR / f"{name}_polygon.txt")) / 4
+    rest = io.load_polygon(image_file(f"{name}_polygon.txt")) / 4
     bent = rest.copy()
     if name == "checkerboard":
         bent[5, 0] -= 0.15 * (rest[4, 1] - rest[6, 1])  # the right side's midpoint, in
@@ -87,8 +87,7 @@ def bend_with_fold(rest):
 # ----------------------------------------------------------------------------- rest pose
 
 
-REST_CASES = [pytest.param(m, n, id=f"{m}-{n}") for m in METHODS
-              for n in ("checkerboard", "earth")]
+REST_CASES = [pytest.param(m, n, id=f"{m}-{n}") for m in METHODS for n in IMAGE_NAMES]
 REST_CASES += [pytest.param(m, "demo", id=f"{m}-demo") for m in METHODS]
 
 
@@ -165,9 +164,9 @@ def test_grid_positions_match_the_cpu(gl_ctx, method, form, path):
     assert error <= POSITION_TOL, f"max |GPU - CPU| = {error:.2e} of the polygon's diagonal"
 
 
-BENT = [pytest.param(m, n, None, id=f"{m}-{n}") for m in METHODS for n in ("demo", "earth")]
-BENT += [pytest.param("green", "earth", SPARSE_K, id="green-earth-sparse"),
-         pytest.param("mvc", "earth", "fold", id="mvc-earth-folded")]
+BENT = [pytest.param(m, n, None, id=f"{m}-{n}") for m in METHODS for n in ("demo", "terrain")]
+BENT += [pytest.param("green", "terrain", SPARSE_K, id="green-terrain-sparse"),
+         pytest.param("mvc", "terrain", "fold", id="mvc-terrain-folded")]
 
 
 @pytest.mark.gl

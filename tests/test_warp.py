@@ -5,7 +5,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from conftest import IMAGES_DIR, ROOT, data_file
+from conftest import EXTRA_IMAGES, ROOT, image_file
 from precompute import grid2d, io
 from precompute.bind import bind
 from precompute.errors import InputError
@@ -20,7 +20,7 @@ HC_GRID = 64
 
 @lru_cache(maxsize=None)
 def image(path):
-    return io.load_image(data_file(path))
+    return io.load_image(path)
 
 
 @lru_cache(maxsize=None)
@@ -28,8 +28,9 @@ def weights(method, image_path, polygon_path, cells=GRID):
     height, width = image(image_path).shape[:2]
     points, shape = grid2d.grid_points(width, height, cells)
     # HC's own solve grid: coarse is enough here, it reproduces linear maps at any size
-    return bind(method, points, io.load_cage(data_file(polygon_path)), grid=HC_GRID if method == "harmonic"
-                else None, meta={"image_size": [width, height], "grid_shape": list(shape)})
+    return bind(method, points, io.load_cage(polygon_path),
+                grid=HC_GRID if method == "harmonic" else None,
+                meta={"image_size": [width, height], "grid_shape": list(shape)})
 
 
 def pixel_centres(width, height):
@@ -152,20 +153,23 @@ def test_pixels_outside_the_rest_polygon_are_left_out():
 # 32 cells put grid points exactly on the vertices of the checkerboard polygons (multiples
 # of 16 px); 30 cells put none there, and cells straddle the tight polygon's edges.
 ON_VERTICES, OFF_VERTICES = 32, 30
-SHARED = [("checkerboard.png", "checkerboard_polygon.txt", ON_VERTICES),
+IMAGES = [("checkerboard.png", "checkerboard_polygon.txt", ON_VERTICES),
           ("checkerboard.png", "checkerboard_tight_polygon.txt", ON_VERTICES),
           ("checkerboard.png", "checkerboard_tight_polygon.txt", OFF_VERTICES),
-          ("earth.png", "earth_polygon.txt", ON_VERTICES)]
+          ("terrain.png", "terrain_polygon.txt", ON_VERTICES),
+          *((f"{n}.png", f"{n}_polygon.txt", ON_VERTICES) for n in EXTRA_IMAGES)]
 def rest_case(method, image_name, polygon_name, cells):
+    quick = polygon_name == "checkerboard_tight_polygon.txt" and cells == OFF_VERTICES
     return pytest.param(method, image_name, polygon_name, cells,
-                        id=f"{method}-{polygon_name[:-4]}-{cells}")
+                        id=f"{method}-{polygon_name[:-4]}-{cells}",
+                        marks=[] if quick else [pytest.mark.slow])
 
 
 @pytest.mark.parametrize("method,image_name,polygon_name,cells",
-                         [rest_case(m, *case) for m in METHODS for case in SHARED])
+                         [rest_case(m, *case) for m in METHODS for case in IMAGES])
 def test_rest_polygon_gives_the_image(method, image_name, polygon_name, cells):
-    w = weights(method, IMAGES_DIR / image_name, IMAGES_DIR / polygon_name, cells)
-    img = image(IMAGES_DIR / image_name)
+    w = weights(method, image_file(image_name), image_file(polygon_name), cells)
+    img = image(image_file(image_name))
     out = warp_image(w, w.cage_vertices, img)
     h, wd = img.shape[:2]
     inside, dist = inside_and_distance(pixel_centres(wd, h), w.cage_vertices)
@@ -193,8 +197,9 @@ CASES = [(m, k) for m in METHODS for k in ("translate", "rotate")] + [("green", 
 
 
 @pytest.mark.parametrize("image_path,polygon_path", [
-    (IMAGES_DIR / "checkerboard.png", IMAGES_DIR / "checkerboard_tight_polygon.txt"),
-    (DEMO / "checker.png", DEMO / "polygon.txt")], ids=["checkerboard", "demo"])
+    pytest.param(image_file("checkerboard.png"), image_file("checkerboard_tight_polygon.txt"),
+                 id="checkerboard", marks=pytest.mark.slow),
+    pytest.param(DEMO / "checker.png", DEMO / "polygon.txt", id="demo")])
 @pytest.mark.parametrize("method,kind", CASES)
 def test_moved_polygon_moves_the_image(method, kind, image_path, polygon_path):
     # grid points exactly on polygon vertices are the rest-polygon tests' business

@@ -1,7 +1,7 @@
 """Generalized winding numbers: 1 inside, 0 outside, for the shared cages and polygons."""
 import numpy as np
 import pytest
-from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
+from conftest import IMAGE_NAMES, PAIR_NAMES, ProgressCounter, image_file, load_pair
 from precompute import io
 
 from precompute.winding import winding_number_2d, winding_number_3d
@@ -33,10 +33,11 @@ def test_winding_3d_chunks_and_progress():
 
 
 def load_polygon(name):
-    return io.load_polygon(data_file(IMAGES_DIR / name))
+    return io.load_polygon(image_file(name))
 
 
-@pytest.mark.parametrize("name", ["checkerboard_tight_polygon.txt", "earth_polygon.txt"])
+@pytest.mark.parametrize("name", ["checkerboard_tight_polygon.txt",
+                                  *(f"{n}_polygon.txt" for n in IMAGE_NAMES)])
 @pytest.mark.parametrize("reverse", [False, True])
 def test_winding_2d_both_orientations(name, reverse):
     P = load_polygon(name)
