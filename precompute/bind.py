@@ -22,7 +22,8 @@ from .progress import DEFAULT_CHUNK, iter_chunks
 from .quality import (PERTURBATION_AMPLITUDE, error_stats, merge_summaries, point_figures,
                       smooth_perturbation, store_and_report, summarise)
 
-__all__ = ["bind", "bind_sparse", "compute_coordinates", "inside_mask", "sparsify"]
+__all__ = ["bind", "bind_sparse", "compute_coordinates", "inside_mask", "solver_summary",
+           "sparsify"]
 
 STREAM_BYTES = 64 * 2**20  # dense float64 rows a sparse bind holds at a time
 
@@ -66,7 +67,9 @@ def inside_mask(points, cage_vertices, cage_faces):
 
 def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarray,
                         cage_faces: np.ndarray | None, *, grid: int | None = None,
-                        progress=None) -> tuple[np.ndarray, np.ndarray | None, dict]:
+                        solver: str | None = None, refine: int | None = None, progress=None,
+                        inside: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray | None, dict]:
     """Run one coordinate family in float64 on plain arrays (no checks, no report).
 
     Parameters
@@ -77,7 +80,10 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     cage_faces : (F, 3) int triangles in 3D, outward; in 2D ignored (the polygon runs
         through the vertices in order)
     grid : int, optional; harmonic solve grid cells along the longest side
+    solver : {"grid", "bem"}, optional; the harmonic solver (default grid)
+    refine : int, optional; the boundary-element refinement (``solver="bem"``)
     progress : a tqdm-like bar (``update(n)``), optional
+    inside : (N,) bool, optional; ``inside_mask`` of the points (``solver="bem"``)
 
     Returns
     -------
@@ -107,6 +113,17 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
         else:
             phi, psi = green.green_2d(points, cage_vertices, progress=progress)
         return phi, psi, {}
+    if method == "harmonic" and solver == "bem":
+        from . import bem
+
+        kwargs = {} if refine is None else {"refine": refine}
+        if dim == 3:
+            weights, info = bem.bem_3d(points, cage_vertices, cage_faces, inside=inside,
+                                       progress=progress, **kwargs)
+        else:
+            weights, info = bem.bem_2d(points, cage_vertices, inside=inside, progress=progress,
+                                       **kwargs)
+        return weights, None, info
     if method == "harmonic":
         from . import harmonic
 
@@ -121,7 +138,7 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
 
 
-def _dense_chunks(method, points, cage, grid, progress, info, timings):
+def _dense_chunks(method, points, cage, grid, progress, info, timings, harmonic_options):
     """Yield ``(slice, vertex_weights (c, M) float64, face_weights (c, F) or None)``
     covering the points, at most ``STREAM_BYTES`` of dense rows at a time."""
     n, m = points.shape[0], len(cage.vertices)
@@ -130,7 +147,8 @@ def _dense_chunks(method, points, cage, grid, progress, info, timings):
     if method == "harmonic":
         t0 = time.perf_counter()
         vw, _, solve_info = compute_coordinates(method, points, cage.vertices,
-                                                cage.cage_faces, grid=grid, progress=progress)
+                                                cage.cage_faces, grid=grid, progress=progress,
+                                                **harmonic_options)
         info.update(solve_info)
         timings["coordinates_s"] = time.perf_counter() - t0
         for sl in iter_chunks(n, chunk):
@@ -162,12 +180,14 @@ def _truncate(vw, cage_vertices, points, k, positive, offset):
 
 def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: np.ndarray,
                 grid: int | None = None, dtype=np.float32, progress=None,
-                timings: dict | None = None) -> tuple[Weights, dict, dict]:
+                timings: dict | None = None, harmonic_options: dict | None = None
+                ) -> tuple[Weights, dict, dict]:
     """The streamed sparse bind: compute, cut to ``k``, correct and report chunk by chunk.
 
     Rows are corrected to exact partition of unity and linear precision (Green: with the
     stored face term); harmonic rows of points inside the cage stay non-negative.
-    ``inside`` : (N,) bool, ``inside_mask`` of the points; ``timings`` gets the phases' times.
+    ``inside`` : (N,) bool, ``inside_mask`` of the points; ``timings`` gets the phases' times;
+    ``harmonic_options``: ``solver``, ``refine`` and ``inside`` for ``compute_coordinates``.
 
     Returns
     -------
@@ -190,7 +210,8 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
     parts = {name: [] for name in ("exact", "outside", "truncated", "stored", "deformation")}
     failed_in = failed_out = 0
     timings["correction_s"] = timings["quality_s"] = 0.0
-    for sl, vw, fw in _dense_chunks(method, points, cage, grid, progress, info, timings):
+    for sl, vw, fw in _dense_chunks(method, points, cage, grid, progress, info, timings,
+                                    harmonic_options or {}):
         t0 = time.perf_counter()
         P, ins = points[sl], inside[sl]
         offset = None
@@ -240,7 +261,33 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
     return stored, info, quality
 
 
+def solver_summary(method, solver, info):
+    """One line naming how the coordinates were computed and with which parameters."""
+    if method != "harmonic":
+        return "closed form"
+    if solver == "bem":
+        return (f"boundary elements, refine {info['refine']} ({info['sub_faces']} sub-"
+                f"{'faces' if info['dim'] == 3 else 'edges'}, LU)")
+    return f"grid {info['grid']} ({'x'.join(map(str, info['grid_shape']))} nodes, AMG-PCG)"
+
+
+def _check_solver(method, solver, refine):
+    """The harmonic solver to use (default grid); InputError for options that do not apply."""
+    if method != "harmonic":
+        if solver is not None or refine is not None:
+            raise InputError(f"--solver/--refine apply to -m harmonic only, not -m {method}")
+        return None
+    solver = solver or "grid"
+    if solver not in ("grid", "bem"):
+        raise InputError(f"--solver {solver}: use grid or bem")
+    if refine is not None and solver != "bem":
+        raise InputError(f"--refine {refine}: only for --solver bem (the grid solver takes "
+                         "--grid)")
+    return solver
+
+
 def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None,
+         solver: str | None = None, refine: int | None = None,
          sparse: int | None = None, dtype=np.float32, progress=None, meta: dict | None = None,
          inside: np.ndarray | None = None) -> Weights:
     """Compute the weights of ``points`` against ``cage`` and their quality report.
@@ -251,6 +298,8 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     points : (N, dim) float64
     cage : precompute.io.Cage
     grid : int, optional; harmonic grid resolution
+    solver : {"grid", "bem"}, optional; the harmonic solver (default grid)
+    refine : int, optional; the boundary-element refinement (``solver="bem"``)
     sparse : int >= 1, optional; keep K vertex weights per point, corrected to be exact
         (``bind_sparse``)
     dtype : numpy float dtype the weights are stored in
@@ -276,19 +325,22 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     if points.shape[1] != cage.dim:
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
     faces = cage.cage_faces
+    solver = _check_solver(method, solver, refine)
     timings = {}
     t0 = time.perf_counter()
     if inside is None:
         inside = inside_mask(points, cage.vertices, faces)
         timings["inside_test_s"] = time.perf_counter() - t0
+    harmonic_options = {"solver": solver, "refine": refine, "inside": inside} if solver else {}
     if sparse is not None:
         stored, info, quality = bind_sparse(method, points, cage, sparse, grid=grid,
                                             dtype=dtype, progress=progress, inside=inside,
-                                            timings=timings)
+                                            timings=timings,
+                                            harmonic_options=harmonic_options)
     else:
         t0 = time.perf_counter()
         vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                           progress=progress)
+                                           progress=progress, **harmonic_options)
         timings["coordinates_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
@@ -297,14 +349,17 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
         stored = Weights(method, points, cage.vertices, faces, vertex_weights=stored_vw,
                          face_weights=stored_fw)
         timings["quality_s"] = time.perf_counter() - t0
+    quality["solver"] = solver_summary(method, solver, info)
     stored.meta = {
         "package_version": __version__,
-        "parameters": {"method": method, "grid": grid, "sparse": sparse,
-                       "dtype": np.dtype(dtype).name},
+        "parameters": {"method": method, "solver": solver,
+                       "grid": grid if solver != "bem" else None,
+                       "refine": info.get("refine") if solver == "bem" else None,
+                       "sparse": sparse, "dtype": np.dtype(dtype).name},
         "solver": info,
         "timings": timings,
         "quality": quality,
-        "notes": list(cage.notes),
+        "notes": [*cage.notes, *info.pop("notes", [])],
         **(meta or {}),
     }
     if len(cage.raw_to_welded) != len(cage.vertices):

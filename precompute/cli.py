@@ -48,6 +48,12 @@ def build_parser():
                    help="2D: grid cells along the image's longer side (default 128; "
                    "harmonic solves on its own 256-cell grid); harmonic 3D: solve grid "
                    "cells along the cage's longest side (default 64)")
+    p.add_argument("--solver", choices=["grid", "bem"], default=None,
+                   help="harmonic: solve on a grid (default) or with boundary elements on "
+                   "the cage itself (no grid)")
+    p.add_argument("--refine", type=int, default=None, metavar="R",
+                   help="harmonic --solver bem: split each cage triangle into 4 (each polygon "
+                   "edge into 2) R times for the boundary unknowns (default 2 in 3D, 6 in 2D)")
     p.add_argument("--sparse", type=int, default=None, metavar="K",
                    help="store K weights per point: the largest, corrected so that the rest pose "
                    "stays exact (harmonic: non-negative)")
@@ -297,7 +303,7 @@ def cmd_weights(args):
     try:
         # in 2D --grid is the image grid; harmonic solves on its own finer grid there
         w = bind(args.method, points, cage, grid=args.grid if points.shape[1] == 3 else None,
-                 sparse=args.sparse,
+                 solver=args.solver, refine=args.refine, sparse=args.sparse,
                  dtype=np.dtype(args.dtype), progress=bar, meta=meta, inside=inside)
     finally:
         if bar is not None:
@@ -311,6 +317,8 @@ def cmd_weights(args):
     _say(args, f"wrote {out}: {args.method}, {w.n_points} points x {w.n_cage} cage vertices"
          f"{'' if not args.sparse else f' (sparse K={args.sparse})'}"
          f" in {w.meta['timings']['total_s']:.2f} s", *format_report(q))
+    for note in w.meta["notes"][len(cage.notes):]:
+        _say(args, f"note: {note}")
     for warning in sparse_warnings(q):
         print(f"warning: {args.output}: {warning}", file=sys.stderr)
     if q["points_outside"] and w.dim == 2:
@@ -347,6 +355,8 @@ def cmd_info(args):
         print("quality:")
         for line in format_report(w.meta["quality"]):
             print(line)
+    for note in w.meta.get("notes", []):
+        print(f"note: {note}")
     params = w.meta.get("parameters", {})
     timings = w.meta.get("timings", {})
     if params:
