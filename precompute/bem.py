@@ -40,7 +40,8 @@ import time
 import numpy as np
 import scipy.linalg
 
-from precompute.cagetables import bounding_box, check_cage_3d, check_points, check_polygon
+from precompute.cagetables import bounding_box
+from precompute.checks import check_cage_3d, check_points, check_polygon
 from precompute.errors import InputError
 from precompute.green import green_2d, green_3d
 from precompute.harmonic import _outside_extension, available_memory

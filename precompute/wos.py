@@ -16,7 +16,8 @@ import numpy as np
 from numba import njit, prange
 
 from precompute.cage import point_triangle_closest
-from precompute.cagetables import bounding_box, check_cage_3d, check_points
+from precompute.cagetables import bounding_box
+from precompute.checks import check_cage_3d, check_points
 from precompute.numerics import JIT
 
 __all__ = ["DEFAULT_EPS", "wos_3d"]
