@@ -94,10 +94,11 @@ OCTAGON = np.c_[np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 
 
 
 def _bar():
-    model = trimesh.creation.box(extents=[2.0, 6.0, 2.0])
-    model.apply_translation([0.0, 2.0, 0.0])
+    model = trimesh.creation.box(extents=[2.0, 5.95, 2.0])
+    model.apply_translation([0.0, 1.975, 0.0])
     V, F = _fine(model.vertices, model.faces, 0.55)
-    CV, CF = hexahedron([-1.12, -1.12, -1.12], [1.12, 5.12, 1.12], 0.05, seed=1)
+    # close to the bar's far end, as a cage drawn around it is: weights vanish there
+    CV, CF = hexahedron([-1.035, -1.05, -1.045], [1.06, 4.965, 1.05], 0.005, seed=1)
     return V, F, CV, CF
 
 
