@@ -68,7 +68,7 @@ def inside_mask(points, cage_vertices, cage_faces):
 def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarray,
                         cage_faces: np.ndarray | None, *, grid: int | None = None,
                         solver: str | None = None, refine: int | None = None, progress=None,
-                        inside: np.ndarray | None = None
+                        inside: np.ndarray | None = None, inside_out: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray | None, dict]:
     """Run one coordinate family in float64 on plain arrays (no checks, no report).
 
@@ -84,6 +84,10 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     refine : int, optional; the boundary-element refinement (``solver="bem"``)
     progress : a tqdm-like bar (``update(n)``), optional
     inside : (N,) bool, optional; ``inside_mask`` of the points (``solver="bem"``)
+    inside_out : (N,) bool array, optional; filled with which points are inside the cage
+        (``inside_mask``). In 3D the kernels find it on the way: the mean value and Green
+        kernels sum the faces' solid angles alongside the coordinates, the harmonic grid
+        solve classifies the points from the grid's cut edges.
 
     Returns
     -------
@@ -99,17 +103,32 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
     [[0.25, 0.25, 0.25, 0.25]]
     """
     dim = points.shape[1]
+    if method not in ("mvc", "green", "harmonic"):
+        raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
+    winding = None
+    if inside_out is not None and (dim == 2 or solver == "bem"):
+        inside_out[:] = (inside_mask(points, cage_vertices, cage_faces) if inside is None
+                         else inside)
+    elif inside_out is not None and method != "harmonic":
+        winding = np.empty(len(points))
     if method == "mvc":
         from . import mvc
 
         if dim == 3:
-            return mvc.mvc_3d(points, cage_vertices, cage_faces, progress=progress), None, {}
+            vw = mvc.mvc_3d(points, cage_vertices, cage_faces, progress=progress,
+                            winding=winding)
+            if inside_out is not None:
+                inside_out[:] = np.abs(winding) > 0.5
+            return vw, None, {}
         return mvc.mvc_2d(points, cage_vertices, progress=progress), None, {}
     if method == "green":
         from . import green
 
         if dim == 3:
-            phi, psi = green.green_3d(points, cage_vertices, cage_faces, progress=progress)
+            phi, psi = green.green_3d(points, cage_vertices, cage_faces, progress=progress,
+                                      winding=winding)
+            if inside_out is not None:
+                inside_out[:] = np.abs(winding) > 0.5
         else:
             phi, psi = green.green_2d(points, cage_vertices, progress=progress)
         return phi, psi, {}
@@ -124,18 +143,19 @@ def compute_coordinates(method: str, points: np.ndarray, cage_vertices: np.ndarr
             weights, info = bem.bem_2d(points, cage_vertices, inside=inside, progress=progress,
                                        **kwargs)
         return weights, None, info
-    if method == "harmonic":
-        from . import harmonic
+    from . import harmonic
 
-        kwargs = {} if grid is None else {"grid": grid}
-        if dim == 3:
-            weights, info = harmonic.harmonic_3d(points, cage_vertices, cage_faces,
-                                                 progress=progress, **kwargs)
-        else:
-            weights, info = harmonic.harmonic_2d(points, cage_vertices, progress=progress,
-                                                 **kwargs)
-        return weights, None, info
-    raise InputError(f"unknown method {method!r}; use mvc, harmonic or green")
+    kwargs = {} if grid is None else {"grid": grid}
+    if dim == 3:
+        outside = None if inside_out is None else np.empty(len(points), bool)
+        weights, info = harmonic.harmonic_3d(points, cage_vertices, cage_faces,
+                                             progress=progress, outside=outside, **kwargs)
+        if inside_out is not None:
+            inside_out[:] = ~outside
+    else:
+        weights, info = harmonic.harmonic_2d(points, cage_vertices, progress=progress,
+                                             **kwargs)
+    return weights, None, info
 
 
 def _dense_chunks(method, points, cage, grid, progress, info, timings, harmonic_options):
@@ -305,6 +325,7 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     dtype : numpy float dtype the weights are stored in
     meta : dict, optional; merged into the file's meta (sources, 2D grid layout)
     inside : (N,) bool, optional; ``inside_mask`` of the points, when the caller has it
+        (else the coordinates find it: ``compute_coordinates``)
 
     Returns
     -------
@@ -327,11 +348,17 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     faces = cage.cage_faces
     solver = _check_solver(method, solver, refine)
     timings = {}
-    t0 = time.perf_counter()
+    found = None
     if inside is None:
-        inside = inside_mask(points, cage.vertices, faces)
-        timings["inside_test_s"] = time.perf_counter() - t0
-    harmonic_options = {"solver": solver, "refine": refine, "inside": inside} if solver else {}
+        if sparse is None and solver != "bem":
+            inside = found = np.empty(len(points), bool)
+        else:  # the streamed sparse bind and the boundary-element solve need it first
+            t0 = time.perf_counter()
+            inside = inside_mask(points, cage.vertices, faces)
+            timings["inside_test_s"] = time.perf_counter() - t0
+    harmonic_options = {"solver": solver, "refine": refine} if solver else {}
+    if solver and found is None:
+        harmonic_options["inside"] = inside
     if sparse is not None:
         stored, info, quality = bind_sparse(method, points, cage, sparse, grid=grid,
                                             dtype=dtype, progress=progress, inside=inside,
@@ -340,7 +367,8 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     else:
         t0 = time.perf_counter()
         vw, fw, info = compute_coordinates(method, points, cage.vertices, faces, grid=grid,
-                                           progress=progress, **harmonic_options)
+                                           progress=progress, inside_out=found,
+                                           **harmonic_options)
         timings["coordinates_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         exact = Weights(method, points, cage.vertices, faces, vertex_weights=vw,
