@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from . import __version__
+from .checks import RENORMALISE_MIN, check_count
 from .correction import green_offset, top_k
 from .deform import deform
 from .errors import InputError
@@ -49,7 +50,7 @@ def sparsify(dense, k):
     value = np.take_along_axis(dense, index, axis=1)
     total = value.sum(axis=1, keepdims=True)
     # a point whose kept weights cancel cannot be renormalised; keep its raw values
-    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > 1e-12)
+    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > RENORMALISE_MIN)
     return index.astype(np.int32), value
 
 
@@ -366,6 +367,8 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     >>> w.vertex_weights.shape, round(float(w.vertex_weights.sum()), 5)
     ((1, 8), 1.0)
     """
+    if sparse is not None:
+        sparse = check_count(sparse, "sparse", 1, "weights per point")
     points = np.ascontiguousarray(points, dtype=np.float64)
     if points.shape[1] != cage.dim:
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
@@ -384,9 +387,7 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     if solver and found is None:
         harmonic_options["inside"] = inside
     if sparse is not None:
-        if isinstance(sparse, bool) or int(sparse) != sparse or sparse < 1:
-            raise InputError(f"--sparse {sparse}: K must be a whole number of at least 1")
-        stored, info, quality = bind_sparse(method, points, cage, int(sparse), grid=grid,
+        stored, info, quality = bind_sparse(method, points, cage, sparse, grid=grid,
                                             dtype=dtype, progress=progress, inside=inside,
                                             timings=timings,
                                             harmonic_options=harmonic_options)

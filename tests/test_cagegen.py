@@ -30,7 +30,8 @@ def generated():
 
 
 @pytest.mark.parametrize("kind", sorted(KIND_PARAMS))
-@pytest.mark.parametrize("name", PAIR_NAMES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=[] if n == "bar" else [pytest.mark.slow])
+                                  for n in PAIR_NAMES])
 def test_generated_cage_is_usable(name, kind, generated):
     vertices, _, cage = generated(name, kind)
     report = check_cage(cage.vertices, cage.faces, vertices)
@@ -53,9 +54,9 @@ def test_generated_cage_is_usable(name, kind, generated):
 def test_inflate_uses_the_model_when_it_can(generated):
     _, _, bar = generated("bar", "inflate")
     assert bar.info["base"] == "model" and bar.notes == []
-    _, _, umbrella = generated("umbrella", "inflate")
-    assert umbrella.info["base"] == "hull"
-    assert "not one closed manifold piece" in umbrella.notes[0]
+    _, _, parts = generated("parts", "inflate")
+    assert parts.info["base"] == "hull"
+    assert "not one closed manifold piece" in parts.notes[0]
 
 
 # ------------------------------------------------------------------ box
@@ -121,7 +122,7 @@ def test_bad_parameters_are_input_errors():
     for kwargs in ({"target_faces": 2}, {"offset": 0.0}, {"resolution": 4}):
         with pytest.raises(InputError):
             make_cage("voxel", vertices, faces, **kwargs)
-    with pytest.raises(InputError, match="--subdiv"):
+    with pytest.raises(InputError, match="subdiv=0"):
         make_cage("box", vertices, faces, subdiv=0)
     with pytest.raises(InputError, match="no faces"):
         make_cage("inflate", vertices, np.zeros((0, 3), np.int64))

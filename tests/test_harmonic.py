@@ -208,6 +208,7 @@ def converging(values):
     return diffs
 
 
+@pytest.mark.slow
 def test_convergence_l_shape_2d():
     points = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [0.9, 0.9], [0.25, 1.75],
                        [1.2, 0.8]])
@@ -215,6 +216,7 @@ def test_convergence_l_shape_2d():
     converging([harmonic_2d(points, P, grid=g)[0] for g in (32, 64, 128, 256)])
 
 
+@pytest.mark.slow
 def test_convergence_l_box_3d():
     V, F = l_box()
     points = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.3], [0.5, 1.5, 0.7], [0.8, 0.8, 0.5]])
@@ -252,6 +254,7 @@ def test_locality_u_shape_3d():
 # -------------------------------------------------------------------------- real pairs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PAIR_NAMES)
 def test_real_pairs_quality(name):
     V, _, CV, CF = load_pair(name)
@@ -269,7 +272,7 @@ def test_real_pairs_quality(name):
 
 def test_too_large_grid_is_refused_with_the_number():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match=r"--grid 4000: .* GiB .*--grid \d+") as err:
+    with pytest.raises(InputError, match=r"grid=4000: .* GiB .*grid of \d+ cells") as err:
         harmonic_3d(P, V, F, grid=4000)
     message = str(err.value)
     shape = tuple(int(n) for n in re.search(r"(\d+)x(\d+)x(\d+) grid", message).groups())
@@ -291,7 +294,7 @@ def test_memory_estimate_grows_with_grid_and_vertices():
 
 def test_bad_grid_is_an_input_error():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match="--grid"):
+    with pytest.raises(InputError, match="grid=2: use at least 4 cells"):
         harmonic_3d(P, V, F, grid=2)
 
 

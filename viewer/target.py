@@ -20,7 +20,8 @@ def check_size(ctx, size):
     width, height = (int(v) for v in size)
     limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
     if not (1 <= width <= limit and 1 <= height <= limit):
-        raise InputError(f"--size {width}x{height}: each side must be 1..{limit} pixels")
+        raise InputError(f"each side must be 1..{limit} pixels", param="size",
+                         value=f"{width}x{height}")
     return width, height
 
 
