@@ -1,9 +1,10 @@
 """What a user waits for: each command's whole wall time against a bare interpreter.
 
-    python bench/startup.py [--repeats R] [--json PATH] [--quick]
+    python bench/startup.py [--repeats R] [--json PATH] [--quick] [--data DIR]
 
 Every case runs the command line in a fresh process (``python -m precompute ...`` from the
-checkout, numba's cache warm unless said otherwise), best of R, next to a bare
+checkout, its modules byte-compiled first as an installed package's are, numba's cache and
+the ahead-of-time kernels warm unless said otherwise), best of R, next to a bare
 ``python -c "import numpy"`` measured in the same run. The inputs are built procedurally
 in a temporary folder:
 
@@ -13,7 +14,9 @@ in a temporary folder:
   closed under Xvfb, no frames run) on that file: their fixed cost;
 - horse-sized: 48,050 points (a UV sphere) in a 51-vertex cage (the convex hull of 51
   points spread evenly on a sphere of radius 1.3), MVC: the whole command over its coordinate
-  time (from the file's ``meta.timings``);
+  time (from the file's ``meta.timings``); with ``--data`` (default ``../shared/data`` when
+  it exists) also the giraffe of that folder subdivided twice and cut to its first 48,000
+  vertices, in its 57-vertex cage, MVC and Green;
 - 164k x 1,280: the 163,842 vertices of an icosphere in a 642-vertex, 1,280-face icosphere
   cage (radius 1.3), MVC: the whole command's point-face pairs per second against a naive
   compiled loop (the paper's per-face evaluation, parallel over points, timed on the first
@@ -112,6 +115,29 @@ def make_inputs(folder):
     }
 
 
+HORSE_POINTS = 48_000
+
+
+def giraffe_inputs(folder, data):
+    """The giraffe of ``data`` subdivided twice (``trimesh.remesh.subdivide``, the same
+    surface) and cut to its first ``HORSE_POINTS`` vertices (the faces among them kept), and
+    its cage, as OBJ files in ``folder``; None without the data."""
+    import trimesh
+
+    from precompute.io import load_mesh, save_mesh
+
+    pair = None if data is None else Path(data) / "models" / "giraffe"
+    if pair is None or not (pair / "model.obj").exists():
+        return None
+    V, F = load_mesh(pair / "model.obj")
+    while len(V) < HORSE_POINTS:
+        V, F = trimesh.remesh.subdivide(V, F)
+    F = F[(F < HORSE_POINTS).all(axis=1)]
+    model = folder / "giraffe48k.obj"
+    save_mesh(model, V[:HORSE_POINTS], F)
+    return model, pair / "cage.obj"
+
+
 def naive_mvc_rate(points, V, F):
     """Point-face pairs per second of a naive compiled MVC loop: for each point, each face
     as the paper prints it (asin half angles, c_i, s_i), parallel over points."""
@@ -167,14 +193,18 @@ def _timings(path):
     return load_weights(path).meta["timings"]
 
 
-def run(repeats, quick, parts):
-    from precompute.io import load_mesh
-
+def run(repeats, quick, parts, data=None):
     results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                            "load_before": os.getloadavg()[0]}}
+    # what an installed package has: the modules' bytecode (PYTHONDONTWRITEBYTECODE or not)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", "precompute", "viewer",
+                    "cagedeform"], cwd=ROOT, check=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         f = make_inputs(folder)
+        giraffe = giraffe_inputs(folder, data)
+        if giraffe is not None:
+            f["giraffe"], f["giraffe_cage"] = giraffe
         w42 = folder / "w42.npz"
         bare = _best([sys.executable, "-c", "import numpy"], repeats)
         results["bare"] = bare.as_dict()
@@ -220,17 +250,25 @@ def _commands(f, folder, w42, bare, repeats):
 
 
 def _horse(f, folder, repeats):
-    """The horse-sized MVC bind: whole command over its coordinate time."""
-    from precompute.io import load_mesh
+    """The horse-sized binds: whole command over its coordinate time, per case."""
+    from precompute.io import load_cage, load_mesh
 
-    horse = folder / "horse.npz"
-    wall = _best(_precompute("weights", f["horse"], f["c51"], "-m", "mvc", "-o", horse,
-                             "--quiet"), repeats)
-    t = _timings(horse)
-    return {"points": len(load_mesh(f["horse"])[0]), "cage_vertices": 51,
-            "wall_s": wall.wall, "cpu_s": wall.cpu,
-            "coordinates_s": t["coordinates_s"], "quality_s": t["quality_s"],
-            "x_coordinates": wall.wall / t["coordinates_s"]}
+    cases = [("UV sphere in a 51-vertex hull, mvc", f["horse"], f["c51"], "mvc")]
+    if "giraffe" in f:
+        cases += [(f"giraffe subdivided, {m}", f["giraffe"], f["giraffe_cage"], m)
+                  for m in ("mvc", "green")]
+    out = {}
+    for name, model, cage, method in cases:
+        horse = folder / "horse.npz"
+        wall = _best(_precompute("weights", model, cage, "-m", method, "-o", horse,
+                                 "--quiet"), repeats)
+        t = _timings(horse)
+        out[name] = {"points": len(load_mesh(model)[0]),
+                     "cage_vertices": len(load_cage(cage).vertices), "wall_s": wall.wall,
+                     "cpu_s": wall.cpu, "coordinates_s": t["coordinates_s"],
+                     "quality_s": t["quality_s"], "x_coordinates": wall.wall / t["coordinates_s"],
+                     "load": os.getloadavg()[0]}
+    return out
 
 
 def _big(f, folder):
@@ -251,7 +289,7 @@ def _big(f, folder):
             "command_pairs_per_s": pairs / wall,
             "kernel_pairs_per_s": pairs / t["coordinates_s"],
             "naive_pairs_per_s": naive, "x_naive": pairs / wall / naive,
-            "kernel_x_naive": pairs / t["coordinates_s"] / naive}
+            "kernel_x_naive": pairs / t["coordinates_s"] / naive, "load": os.getloadavg()[0]}
 
 
 def _view_startup(model, weights, repeats):
@@ -318,10 +356,11 @@ def _print_commands(r):
 
 
 def _print_horse(r):
-    h = r["horse"]
-    print(f"\nhorse-sized ({h['points']:,} points, {h['cage_vertices']} cage vertices, MVC): "
-          f"whole command {h['wall_s']:.2f} s, coordinates {h['coordinates_s']:.2f} s, "
-          f"quality {h['quality_s']:.3f} s: {h['x_coordinates']:.1f}x the coordinates")
+    for name, h in r["horse"].items():
+        print(f"\nhorse-sized, {name} ({h['points']:,} points, {h['cage_vertices']} cage "
+              f"vertices): whole command {h['wall_s']:.2f} s ({h['cpu_s']:.2f} s CPU), "
+              f"coordinates {h['coordinates_s']:.3f} s, quality {h['quality_s']:.3f} s: "
+              f"{h['x_coordinates']:.1f}x the coordinates (load {h['load']:.1f})")
 
 
 def _print_big(r):
@@ -331,7 +370,7 @@ def _print_big(r):
           f"{b['kernel_pairs_per_s'] / 1e6:.1f} M pairs/s ({b['coordinates_s']:.2f} s), "
           f"quality {b['quality_s']:.3f} s; naive loop "
           f"{b['naive_pairs_per_s'] / 1e6:.1f} M pairs/s: command {b['x_naive']:.2f}x, "
-          f"kernel {b['kernel_x_naive']:.2f}x the naive loop")
+          f"kernel {b['kernel_x_naive']:.2f}x the naive loop (load {b['load']:.1f})")
 
 
 def _print_first_run(r):
@@ -357,9 +396,12 @@ def main(argv=None):
                    choices=["commands", "horse", "big", "first"], help="which cases to run")
     p.add_argument("--json", type=Path, default=ROOT / "bench" / "results" / "startup.json",
                    help="where to write the results")
+    shared = ROOT.parent / "shared" / "data"
+    p.add_argument("--data", type=Path, default=shared if shared.exists() else None,
+                   help="the test data folder with models/giraffe (the giraffe case)")
     args = p.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)
-    results = run(args.repeats, args.quick, args.parts)
+    results = run(args.repeats, args.quick, args.parts, args.data)
     print_tables(results)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=2))

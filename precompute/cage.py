@@ -7,12 +7,12 @@ of it for `check-cage` and `weights`, with the triangle-triangle intersection an
 point-triangle distance kernels it needs.
 """
 import numpy as np
-from numba import njit, prange
 
 from .checks import ZERO_FACE_AREA, ZERO_POLYGON_AREA
 from .errors import InputError
 from .geometry2d import self_intersections as self_intersections_2d
 from .geometry2d import signed_area
+from .jit import njit, prange
 from .progress import DEFAULT_CHUNK, iter_chunks
 
 
@@ -267,26 +267,116 @@ def _pair_intersects(V, F, i, j):
     return True  # the same triangle twice
 
 
+BVH_LEAF = 4  # faces per leaf of the intersection test's bounding-volume hierarchy
+
+
 @njit(cache=True)
-def _intersecting_pairs(V, F, usable, order, lo, hi):
-    pairs = []
-    n = len(order)
-    for a in range(n):
-        i = order[a]
-        if not usable[i]:
+def _face_tree(lo, hi, faces):
+    """A bounding-volume hierarchy over the boxes ``lo, hi`` (F, 3) of ``faces`` (U,): each
+    node split at the median of its faces' box centres along their longest extent, down to
+    ``BVH_LEAF`` faces. ``faces`` is reordered so that every node holds a run of it.
+
+    Returns
+    -------
+    box : (K, 2, 3) float64, each node's box (low, high corner)
+    child : (K, 2) int64, the two children of a node, -1 at a leaf
+    run : (K, 2) int64, the node's faces ``faces[run[k, 0]:run[k, 1]]``
+    """
+    cap = max(1, 2 * faces.size)
+    box = np.empty((cap, 2, 3))
+    child = np.full((cap, 2), -1, np.int64)
+    run = np.empty((cap, 2), np.int64)
+    stack = np.empty(cap, np.int64)
+    run[0, 0], run[0, 1] = 0, faces.size
+    stack[0], top, count = 0, 1, 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        s, e = run[k, 0], run[k, 1]
+        low = np.full(3, np.inf)
+        high = np.full(3, -np.inf)
+        clo = np.full(3, np.inf)
+        chi = np.full(3, -np.inf)
+        for t in range(s, e):
+            f = faces[t]
+            for c in range(3):
+                low[c] = min(low[c], lo[f, c])
+                high[c] = max(high[c], hi[f, c])
+                centre = lo[f, c] + hi[f, c]
+                clo[c] = min(clo[c], centre)
+                chi[c] = max(chi[c], centre)
+        box[k, 0], box[k, 1] = low, high
+        if e - s <= BVH_LEAF:
             continue
-        for b in range(a + 1, n):
-            j = order[b]
-            if lo[j, 0] > hi[i, 0]:
-                break
-            if not usable[j]:
+        axis = 0
+        for c in range(1, 3):
+            if chi[c] - clo[c] > chi[axis] - clo[axis]:
+                axis = c
+        part = faces[s:e].copy()
+        keys = np.empty(e - s)
+        for t in range(e - s):
+            keys[t] = lo[part[t], axis] + hi[part[t], axis]
+        faces[s:e] = part[np.argsort(keys, kind="mergesort")]
+        mid = (s + e) // 2
+        run[count, 0], run[count, 1], run[count + 1, 0], run[count + 1, 1] = s, mid, mid, e
+        child[k, 0], child[k, 1] = count, count + 1
+        stack[top], stack[top + 1] = count, count + 1
+        top += 2
+        count += 2
+    return box[:count], child[:count], run[:count]
+
+
+@njit(cache=True)
+def _face_pairs(p, V, F, lo, hi, rank, faces, box, child, run, out, at):
+    """The faces after ``p`` in ``rank`` whose boxes touch face ``p``'s and that meet it
+    (``_pair_intersects``, ``p`` first, as a sweep in rank order would test them). Writes
+    them from ``out[at]`` when ``at >= 0``; returns how many."""
+    found = 0
+    stack = np.empty(128, np.int64)
+    stack[0], top = 0, 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        if (box[k, 0, 0] > hi[p, 0] or box[k, 0, 1] > hi[p, 1] or box[k, 0, 2] > hi[p, 2]
+                or box[k, 1, 0] < lo[p, 0] or box[k, 1, 1] < lo[p, 1]
+                or box[k, 1, 2] < lo[p, 2]):
+            continue
+        if child[k, 0] >= 0:
+            stack[top], stack[top + 1] = child[k, 0], child[k, 1]
+            top += 2
+            continue
+        for t in range(run[k, 0], run[k, 1]):
+            q = faces[t]
+            if rank[q] <= rank[p]:
                 continue
-            if (lo[j, 1] > hi[i, 1] or lo[i, 1] > hi[j, 1] or lo[j, 2] > hi[i, 2]
-                    or lo[i, 2] > hi[j, 2]):
+            if (lo[q, 0] > hi[p, 0] or lo[p, 0] > hi[q, 0] or lo[q, 1] > hi[p, 1]
+                    or lo[p, 1] > hi[q, 1] or lo[q, 2] > hi[p, 2] or lo[p, 2] > hi[q, 2]):
                 continue
-            if _pair_intersects(V, F, i, j):
-                pairs.append((min(i, j), max(i, j)))
-    return pairs
+            if _pair_intersects(V, F, p, q):
+                if at >= 0:
+                    out[at + found, 0], out[at + found, 1] = min(p, q), max(p, q)
+                found += 1
+    return found
+
+
+@njit(parallel=True, cache=True, aot=True)
+def _intersecting_pairs(V, F, usable, rank, lo, hi):
+    """(P, 2) int64: the pairs of usable faces that meet, each once, smaller index first."""
+    faces = np.nonzero(usable)[0]
+    tree_faces = faces.copy()
+    box, child, run = _face_tree(lo, hi, tree_faces)
+    count = np.zeros(F.shape[0], np.int64)
+    for t in prange(faces.size):
+        p = faces[t]
+        count[p] = _face_pairs(p, V, F, lo, hi, rank, tree_faces, box, child, run,
+                               np.empty((0, 2), np.int64), -1)
+    start = np.zeros(F.shape[0] + 1, np.int64)
+    start[1:] = np.cumsum(count)
+    out = np.empty((start[-1], 2), np.int64)
+    for p in range(F.shape[0]):
+        if count[p]:  # rare: a second pass over the faces that meet others only
+            _face_pairs(p, V, F, lo, hi, rank, tree_faces, box, child, run, out, start[p])
+    return out
 
 
 def self_intersections(vertices, faces):
@@ -294,6 +384,8 @@ def self_intersections(vertices, faces):
 
     Faces sharing an edge intersect only when folded onto each other; faces sharing a
     vertex when they meet anywhere else. Zero-area faces are left out (reported apart).
+    Each face is tested only against the faces whose boxes touch its own, found in a
+    bounding-volume hierarchy of the face boxes.
 
     Parameters
     ----------
@@ -311,11 +403,11 @@ def self_intersections(vertices, faces):
     tri = V[F]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     usable = nondegenerate_faces(V, F)
-    order = np.argsort(lo[:, 0], kind="stable")
-    pairs = _intersecting_pairs(V, F, usable, order, lo, hi)
-    if not pairs:
-        return np.zeros((0, 2), np.int64)
-    out = np.array(pairs, dtype=np.int64)
+    # each pair is tested once, by the face first in the order of the boxes' low x, so that
+    # the predicates see the two faces in one fixed order
+    rank = np.empty(len(F), np.int64)
+    rank[np.argsort(lo[:, 0], kind="stable")] = np.arange(len(F))
+    out = _intersecting_pairs(V, F, usable, rank, lo, hi)
     return out[np.lexsort((out[:, 1], out[:, 0]))]
 
 
@@ -399,17 +491,31 @@ def closest_faces(points, vertices, faces, progress=None):
     return dist, face
 
 def connected_components(n_vertices, faces):
-    """Number of connected pieces of a triangle mesh (isolated vertices not counted)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components as label
+    """Number of connected pieces of a triangle mesh (isolated vertices not counted).
 
+    Every vertex's label falls to the least label along the face edges, each round hooking
+    the root label of an edge's end to the smaller one and then following the labels to
+    their roots: a handful of vectorised rounds, and no graph library to import.
+    """
     if len(faces) == 0:
         return 0
-    rows = np.repeat(faces[:, 0], 3)
-    graph = coo_matrix((np.ones(rows.size), (rows, faces.reshape(-1))),
-                       shape=(n_vertices, n_vertices))
-    _, labels = label(graph, directed=False)
-    return len(np.unique(labels[faces[:, 0]]))
+    faces = np.asarray(faces, dtype=np.int64)
+    a, b = faces.reshape(-1), np.roll(faces, 1, axis=1).reshape(-1)
+    label = np.arange(n_vertices)
+    while True:
+        la, lb = label[a], label[b]
+        low = np.minimum(la, lb)
+        new = label.copy()
+        np.minimum.at(new, la, low)
+        np.minimum.at(new, lb, low)
+        while True:
+            root = new[new]
+            if np.array_equal(root, new):
+                break
+            new = root
+        if np.array_equal(new, label):
+            return len(np.unique(label[faces[:, 0]]))
+        label = new
 
 
 def vertex_normals(vertices, faces):

@@ -27,6 +27,9 @@ MAX_POLYGON_VERTICES = 100_000
 MAX_PADDING = 10.0  # cage --margin and --offset, in bounding-box diagonals
 SUGGESTED_K = 16  # the --sparse K a refusal for memory proposes
 MAX_FPS = 1000  # export --fps: frames baked per second of keyframes
+# point-(cage vertex + face) pairs up to which `weights` runs serially from the ahead-of-time
+# kernels: about a second of one core, under numba's own start-up (README, start-up)
+SERIAL_WORK = 25_000_000
 
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
@@ -325,13 +328,12 @@ def cmd_weights(args):
     from .progress import make_bar
     from .quality import format_report, sparse_warnings
 
-    if args.threads is not None:
-        import numba
+    from . import jit
 
-        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
-            raise InputError(f"--threads {args.threads}: use 1 to "
-                             f"{numba.config.NUMBA_NUM_THREADS}")
-        numba.set_num_threads(args.threads)
+    if args.threads is not None:
+        if not 1 <= args.threads <= jit.max_threads():
+            raise InputError(f"--threads {args.threads}: use 1 to {jit.max_threads()}")
+        jit.set_num_threads(args.threads)
     out = Path(args.output)
     if out.suffix != ".npz":
         raise InputError(f"{out}: the weights file must end in .npz")
@@ -342,12 +344,6 @@ def cmd_weights(args):
                          "(leave --sparse out for dense weights)")
     check_output(out)
     t0 = time.perf_counter()
-    if not args.quiet:
-        from .kernelcache import compile_notice
-
-        notice = compile_notice(args.method, 2 if _is_2d(args.model) else 3)
-        if notice:
-            print(notice, file=sys.stderr, flush=True)
     points, faces, meta = load_points(args.model, args.grid if _is_2d(args.model) else None)
     cage = io.load_cage(args.cage)
     if cage.dim != points.shape[1]:
@@ -355,6 +351,14 @@ def cmd_weights(args):
         want = "a polygon .txt file" if points.shape[1] == 2 else "a closed triangle mesh"
         raise InputError(f"{args.cage}: the model {args.model} is {kind}, so the cage must be "
                          f"{want}")
+    # a small bind runs the serial ahead-of-time kernels: loading numba would take longer
+    jit.serial(len(points) * (len(cage.vertices) + len(cage.cage_faces)) <= SERIAL_WORK)
+    if not args.quiet:
+        from .kernelcache import compile_notice
+
+        notice = compile_notice(args.method, points.shape[1])
+        if notice:
+            print(notice, file=sys.stderr, flush=True)
     itemsize = np.dtype(args.dtype).itemsize
     n, m = len(points), len(cage.vertices)
     f = len(cage.cage_faces) if args.method == "green" else 0

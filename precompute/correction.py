@@ -30,8 +30,8 @@ All functions take and return arrays; the per-row work is one compiled kernel ru
 parallel over rows, with scratch of the support's size per block of rows.
 """
 import numpy as np
-from numba import njit, prange
 
+from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
 
 __all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k"]

@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit, prange
 from scipy.sparse.csgraph import connected_components
 
 from precompute import winding
+from precompute.jit import njit, prange
 
 MARGIN = 2
 COMPONENT_SAMPLES = 16

@@ -7,9 +7,9 @@ The inside test is the crossing-number rule of the GPU's ``image2d.frag``, so th
 the viewer and the shader keep the same pixels.
 """
 import numpy as np
-from numba import njit
 
 from .errors import InputError
+from .jit import njit
 
 __all__ = [
     "MAX_POLYGON_PAIRS",

@@ -80,12 +80,12 @@ continuous across the exit face; it jumps where the chosen face changes, as in
 the paper. Count outside points with ``precompute.winding``.
 """
 import numpy as np
-from numba import njit, prange
 
 from precompute.cagetables import bounding_box, edge_tables, face_normals, polygon_edges
 from precompute.checks import (DEGENERATE_FACE_GREEN, ON_CAGE, check_cage_3d, check_points,
                                check_polygon)
 from precompute.geometry2d import orientation
+from precompute.jit import njit, prange
 from precompute.numerics import (JIT, LANES, block_range, fast_atan2, lane_blocks, lane_offsets,
                                  load_lanes, log_inplace, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
@@ -330,7 +330,7 @@ def _exterior_3d(l, px, py, pz, V, F, geo, live, VA, phi, psi):
     psi[f] += wx * nx + wy * ny + wz * nz
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, snap, on_edge,
                      blocks, phi, psi, wn):
     m = V.shape[0]
@@ -605,7 +605,7 @@ def _exterior_2d(l, Q, lengths, sigma, VA, phi, psi):
     psi[j] += sigma * (wx * ey - wy * ex)
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _green_2d_kernel(P, Q, lengths, sigma, snap, blocks, phi, psi):
     m = Q.shape[0]
     n_groups = (P.shape[0] + LANES - 1) // LANES

@@ -17,11 +17,12 @@ another, which keeps both cores busy even on a loaded machine.
 """
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-import numba
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
-from numba import njit
+
+from precompute import jit
+from precompute.jit import njit
 
 SOLVER_NAME = "block PCG, smoothed-aggregation AMG V(1,1) Gauss-Seidel"
 MAX_COARSE = 400
@@ -307,7 +308,7 @@ def solve_columns(precond, rhs, block, *, column_tol, sum_tol, threads=None):
     block : int, columns per block
     column_tol, sum_tol : as in ``block_pcg``; ``sum_tol`` is for a full block and is
         scaled down for a narrower one
-    threads : int or None, default ``numba.get_num_threads()``
+    threads : int or None, default ``jit.num_threads()``
 
     Yields
     ------
@@ -324,7 +325,7 @@ def solve_columns(precond, rhs, block, *, column_tol, sum_tol, threads=None):
                              sum_tol=sum_tol * (cols.stop - cols.start) / block)
         return cols, X, stats
 
-    threads = max(1, threads or numba.get_num_threads())
+    threads = max(1, threads or jit.num_threads())
     with ThreadPoolExecutor(max_workers=threads) as pool:
         running = {pool.submit(run, pending.pop()) for _ in range(min(threads, len(pending)))}
         while running:

@@ -44,12 +44,11 @@ Discretisation
 import math
 import time
 
-import numba
 import numpy as np
 import scipy.ndimage as ndi
 import scipy.sparse as sp
 
-from precompute import memory, winding
+from precompute import jit, memory, winding
 from precompute.checks import check_cage_3d, check_count, check_extent, check_points, check_polygon
 from precompute.correction import correct_dense
 from precompute.cutgrid import MARGIN, Grid, classify, find_cuts, neighbours
@@ -367,7 +366,7 @@ def harmonic_memory_estimate(grid_shape, M, n_points=0, columns=None):
     """
     nodes = math.prod(int(s) for s in grid_shape)
     if columns is None:
-        columns = min(M, MAX_BLOCK * numba.get_num_threads())
+        columns = min(M, MAX_BLOCK * jit.num_threads())
     return int(BASE_BYTES + NODE_BYTES * nodes + COLUMN_BYTES * nodes * columns
                + 8 * n_points * M + POINT_BYTES * n_points)
 
@@ -433,7 +432,7 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit, o
     lo, hi = Q_world.min(axis=0), Q_world.max(axis=0)
     grid = Grid(lo, hi, grid_cells)
     limit = memory.available_memory() if memory_limit is None else int(memory_limit)
-    plan = _plan_columns(grid.shape, m, n_pts, limit, numba.get_num_threads())
+    plan = _plan_columns(grid.shape, m, n_pts, limit, jit.num_threads())
     if plan is None:
         raise _refuse(grid_cells, grid, m, n_pts, limit, lo, hi)
     workers, block, estimate = plan

@@ -1,17 +1,21 @@
-"""Numba's on-disk cache of the compiled kernels: is a command's set compiled yet, and warming it.
+"""Numba's on-disk cache of the compiled kernels, and the ahead-of-time build beside it.
 
 Every kernel is compiled the first time it runs and cached on disk: beside its module when
 the package folder is writable, else in numba's per-user cache folder (``NUMBA_CACHE_DIR``
-overrides both). A cache entry is tied to its source file's time stamp, so reinstalling the
-package compiles again. ``.ci/setup`` runs ``python -m precompute.kernelcache`` after
-installing, which compiles every method's kernels on tiny inputs; a run that still has to
-compile says so first (``compile_notice``).
+overrides both). A cache entry is tied to its source file's content (numba 0.68 on), so
+reinstalling the same source keeps it. ``.ci/setup`` runs ``python -m precompute.kernelcache`` after
+installing, which compiles every method's kernels on tiny inputs, then builds the serial
+ahead-of-time module that small runs load instead of numba (``precompute.jit``,
+``build_ahead_of_time``); a run that still has to compile says so first
+(``compile_notice``).
 
-    python -m precompute.kernelcache [--quiet]     # compile every kernel into the cache
+    python -m precompute.kernelcache [--quiet]     # compile every kernel, build the module
 """
 import argparse
 import contextlib
 import importlib
+import json
+import os
 import sys
 import tempfile
 import time
@@ -64,6 +68,11 @@ def compile_notice(method, dim):
     method : {"mvc", "green", "harmonic"}
     dim : 2 or 3
     """
+    from . import jit
+
+    kernels = _METHOD[(method, dim)] + _SHARED[dim]
+    if jit.serial_active() and jit.has_aot([f"precompute.{m}.{n}" for m, n in kernels]):
+        return None
     seconds = 0
     if _missing(_METHOD[(method, dim)]):
         seconds += COMPILE_SECONDS[method]
@@ -98,13 +107,16 @@ def _tiny_inputs(folder):
 def warm(quiet=False):
     """Run every method in 2D and 3D on tiny inputs through the command line, with the
     options that compile other variants (float64, sparse), so their kernels are cached.
+    Everything runs through numba's JIT (no ahead-of-time build).
 
     Returns
     -------
     float, the seconds it took
     """
+    from . import jit
     from .cli import main
 
+    jit.allow_aot(False)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -129,6 +141,88 @@ def warm(quiet=False):
     return time.perf_counter() - t0
 
 
+def _type_key(t):
+    """``jit.type_key`` of a numba type, or None for types the build leaves to the JIT."""
+    import numpy as np
+    from numba import types
+
+    if isinstance(t, types.Array) and t.aligned:
+        return (f"{np.dtype(t.dtype.name).str}{t.ndim}{t.layout}"
+                f"{'' if t.mutable else 'r'}")
+    if isinstance(t, (types.Boolean, types.Integer, types.Float)):
+        return np.dtype(t.name).str
+    return None
+
+
+def build_ahead_of_time(names=None):
+    """Compile the ``aot`` kernels into the ahead-of-time module of ``jit.aot_file()``, one
+    serial entry per argument types the kernel has run with in this process (the warm-up's),
+    with the kernels' numba options but ``parallel`` (numba's ``pycc``; needs a C compiler).
+
+    Parameters
+    ----------
+    names : list of kernel names (``module.function``) or None for every ``aot`` kernel
+
+    Returns
+    -------
+    int, the entries built (0: nothing had run; nothing written)
+    """
+    import warnings
+
+    import llvmlite.binding as llvm
+    from numba.core.errors import NumbaPendingDeprecationWarning
+
+    from . import jit
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+        import numba.pycc.compiler as aot_compiler
+        from numba.pycc import CC
+
+    cc = CC(jit.MODULE_NAME)
+    cc.target_cpu = llvm.get_host_cpu_name()
+    index = {}
+    for kernel in jit.kernels():
+        if not kernel.aot or (names is not None and kernel.name not in names):
+            continue
+        dispatcher = kernel.dispatcher
+        for sig in dispatcher.signatures:
+            keys = [_type_key(t) for t in sig]
+            if None in keys:
+                continue
+            export = f"k{sum(len(v) for v in index.values())}"
+            cc.export(export, dispatcher.overloads[sig].signature)(kernel.py_func)
+            index.setdefault(kernel.name, []).append([keys, export])
+    if not index:
+        return 0
+    module_path, index_path = jit.aot_file()
+    module_path.parent.mkdir(parents=True, exist_ok=True)
+    flags = aot_compiler.Flags
+
+    class NumpyErrors(flags):
+        """pycc compiles with Python's error model; the kernels are written for numpy's
+        (a division by zero gives inf, as in the JIT)."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.error_model = "numpy"
+
+    with tempfile.TemporaryDirectory(dir=module_path.parent) as tmp:
+        cc.output_dir = tmp
+        aot_compiler.Flags = NumpyErrors
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+                cc.compile()
+        finally:
+            aot_compiler.Flags = flags
+        os.replace(Path(tmp) / cc.output_file, module_path)
+        staged = Path(tmp) / "index.json"
+        staged.write_text(json.dumps(index))
+        os.replace(staged, index_path)  # last: a reader needs both files
+    return sum(len(v) for v in index.values())
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m precompute.kernelcache",
                                      description="Compile every kernel into numba's disk "
@@ -140,6 +234,16 @@ def main(argv=None):
     seconds = warm(args.quiet)
     if not args.quiet:
         print(f"kernels compiled and cached in {seconds:.0f} s")
+        print("building the serial ahead-of-time kernels that small runs load")
+    t = time.perf_counter()
+    try:
+        built = build_ahead_of_time()
+    except Exception as err:  # no C compiler, no setuptools: every run uses the JIT
+        print(f"note: the ahead-of-time kernels were not built ({type(err).__name__}: "
+              f"{err}); every run loads numba's kernels instead", file=sys.stderr)
+        return 0
+    if not args.quiet:
+        print(f"{built} ahead-of-time entries built in {time.perf_counter() - t:.0f} s")
     return 0
 
 

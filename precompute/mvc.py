@@ -73,11 +73,11 @@ per-thread scratch of the cage's size) and run in parallel over points.
 import math
 
 import numpy as np
-from numba import njit, prange
 
 from precompute.cagetables import bounding_box, edge_tables, face_normals, polygon_edges
 from precompute.checks import (DEGENERATE_FACE, NEAR_PLANE, ON_CAGE, check_cage_3d, check_points,
                                check_polygon)
+from precompute.jit import njit, prange
 from precompute.numerics import (JIT, LANES, atan2_nonneg, block_range, fast_atan2, lane_blocks,
                                  load_lanes, n_blocks, triangle_dist2)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
@@ -278,7 +278,7 @@ def _mvc_lanes_3d(X, V, F, N, near_thr, edges, face_edge, face_sign, snap, near_
                 out[l, i] = acc[i, l] * inv
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _mvc_kernel_3d(P, center, V, F, N, near_thr, edges, face_edge, face_sign, snap,
                    near_plane, blocks, out, wn):
     n_groups = (P.shape[0] + LANES - 1) // LANES
@@ -407,7 +407,7 @@ def _on_polygon_2d(Q, edge_len, snap, row, sx, sy, r):
     row[j] = a / (a + b)
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _mvc_kernel_2d(P, center, Q, edge_len, snap, blocks, out):
     m = Q.shape[0]
     for blk in prange(blocks):

@@ -17,7 +17,8 @@ this file, delete the ``*.nbi`` and ``*.nbc`` files in ``precompute/__pycache__`
 import math
 
 import numpy as np
-from numba import get_num_threads, njit
+
+from precompute.jit import njit, num_threads
 
 __all__ = [
     "JIT",
@@ -40,7 +41,7 @@ _BLOCKS_PER_THREAD = 8  # blocks per thread, so that a slow block does not idle 
 
 def n_blocks(n):
     """How many blocks a parallel kernel splits ``n`` items (points or lane groups) into."""
-    return max(1, min(n, _BLOCKS_PER_THREAD * get_num_threads()))
+    return max(1, min(n, _BLOCKS_PER_THREAD * num_threads()))
 
 
 def lane_blocks(n_points):

@@ -4,8 +4,8 @@ One pass over the rows, in parallel blocks: per point the weight sum, the minimu
 and p'(rest cage), with no full-size float64 copy of the matrix.
 """
 import numpy as np
-from numba import njit, prange
 
+from .jit import njit, prange
 from .numerics import JIT, block_range
 from .quality import MIN, POS, SUM
 
@@ -35,7 +35,7 @@ def _put_row(W, FW, i, V, NRM, out):
     out[i, POS], out[i, POS + 1], out[i, POS + 2] = x + fx, y + fy, z + fz
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def dense_figures(W, FW, V, NRM, blocks, out):
     """Per row ``i``: out[i] = (sum_j W[i, j], min_j W[i, j], sum_j W[i, j] V[j] +
     sum_k FW[i, k] NRM[k]). ``V``, ``NRM`` : (M, 3), (F, 3); ``FW`` may have 0 columns."""
@@ -46,7 +46,7 @@ def dense_figures(W, FW, V, NRM, blocks, out):
             _put_row(W, FW, i, V, NRM, out)
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def rounded_figures(W, FW, V, NRM, S, SF, blocks, out, out_stored):
     """``dense_figures`` of ``W`` (into ``out``) and of ``W`` rounded to the dtype of ``S``
     (into ``out_stored``), writing the rounded copies ``S`` of ``W`` and ``SF`` of ``FW``.

@@ -42,11 +42,11 @@ pixel centres that lie exactly on an edge; GL's window origin is the bottom-left
 so its rows come back flipped.
 """
 import numpy as np
-from numba import njit
 
 from .checks import BOUNDARY_BOX
 from .errors import InputError
 from .geometry2d import box_meets_edges, point_in_polygon
+from .jit import njit
 
 __all__ = ["grid_layout", "rasterize", "warp_image"]
 

@@ -18,10 +18,10 @@ fraction of the full angle the interior takes there (1/4 at a right-angled
 edge), which may classify it as outside.
 """
 import numpy as np
-from numba import njit, prange
 
 from precompute.checks import check_cage_3d, check_points, check_polygon
 from precompute.geometry2d import orientation
+from precompute.jit import njit, prange
 from precompute.numerics import (JIT, LANES, block_range, fast_atan2, lane_blocks, lane_offsets,
                                  load_lanes)
 from precompute.progress import DEFAULT_CHUNK, iter_chunks
@@ -53,7 +53,7 @@ def _winding_lanes_3d(X, V, F, VA, total):
             total[l] += fast_atan2(num, den)  # half the solid angle
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _winding_3d_kernel(P, V, F, blocks, out):
     n_groups = (P.shape[0] + LANES - 1) // LANES
     for blk in prange(blocks):
@@ -68,7 +68,7 @@ def _winding_3d_kernel(P, V, F, blocks, out):
                 out[lo + l] = total[l] / (2.0 * np.pi)
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _winding_2d_kernel(P, Q, sigma, out):
     n_points = P.shape[0]
     m = Q.shape[0]

@@ -13,11 +13,11 @@ Each walk draws its numbers from its own counter-based generator (SplitMix64 key
 seed, point and walk), so an estimate is reproducible whatever the thread count.
 """
 import numpy as np
-from numba import njit, prange
 
 from precompute.cage import point_triangle_closest
 from precompute.cagetables import bounding_box
 from precompute.checks import check_cage_3d, check_points
+from precompute.jit import njit, prange
 from precompute.numerics import JIT
 
 __all__ = ["DEFAULT_EPS", "wos_3d"]
