@@ -137,7 +137,7 @@ def bem_memory_estimate(n_points, m, n_refined_vertices, n_sub):
 def _check_refine(refine):
     if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or not (
             0 <= refine <= MAX_REFINE):
-        raise InputError(f"--refine {refine}: use 0 to {MAX_REFINE}")
+        raise InputError(f"use 0 to {MAX_REFINE}", param="refine", value=refine)
     return int(refine)
 
 
@@ -151,12 +151,12 @@ def _check_memory(n_points, m, n_ref, n_sub, refine, memory_limit, per_round):
                 n_sub // per_round ** (refine - fits + 1)) > limit:
             fits -= 1
         fits -= 1
-        advice = (f"use --refine {fits} or less" if fits >= 0 else
-                  "use fewer points (or --solver grid)")
+        advice = (f"refine {fits} times or less" if fits >= 0 else
+                  "use fewer points (or the grid solver)")
         raise InputError(
-            f"--refine {refine}: a boundary-element solve with {n_sub} sub-faces, {m} cage "
-            f"vertices and {n_points} points needs about {memory.size_text(need)} but "
-            f"{memory.size_text(limit)} is available; {advice}")
+            f"a boundary-element solve with {n_sub} sub-faces, {m} cage vertices and "
+            f"{n_points} points needs about {memory.size_text(need)} but "
+            f"{memory.size_text(limit)} is available; {advice}", param="refine", value=refine)
     return need, limit
 
 

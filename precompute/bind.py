@@ -322,14 +322,16 @@ def _check_solver(method, solver, refine):
     """The harmonic solver to use (default grid); InputError for options that do not apply."""
     if method != "harmonic":
         if solver is not None or refine is not None:
-            raise InputError(f"--solver/--refine apply to -m harmonic only, not -m {method}")
+            raise InputError(f"applies to harmonic coordinates only, not to {method}",
+                             param="solver" if solver is not None else "refine",
+                             value=solver if solver is not None else refine)
         return None
     solver = solver or "grid"
     if solver not in ("grid", "bem"):
-        raise InputError(f"--solver {solver}: use grid or bem")
+        raise InputError("use grid or bem", param="solver", value=solver)
     if refine is not None and solver != "bem":
-        raise InputError(f"--refine {refine}: only for --solver bem (the grid solver takes "
-                         "--grid)")
+        raise InputError("only for the boundary-element solver (bem); the grid solver takes a "
+                         "grid size", param="refine", value=refine)
     return solver
 
 

@@ -16,6 +16,13 @@ import numpy as np
 from .errors import InputError
 
 __all__ = [
+    "MAX_FPS",
+    "MAX_IMAGE_SIDE",
+    "MAX_PADDING",
+    "MAX_POLYGON_VERTICES",
+    "MAX_COORDINATE",
+    "MAX_IMAGE_PIXELS",
+    "MIN_EXTENT",
     "BOUNDARY_BOX",
     "DEGENERATE_FACE",
     "DEGENERATE_FACE_GREEN",
@@ -28,12 +35,14 @@ __all__ = [
     "ZERO_FACE_AREA",
     "ZERO_POLYGON_AREA",
     "check_cage_3d",
+    "check_coordinates",
     "check_count",
     "check_extent",
     "check_finite",
     "check_points",
     "check_polygon",
     "check_positive",
+    "check_span",
 ]
 
 # --------------------------------------------------------------------------- tolerances
@@ -81,6 +90,30 @@ RENORMALISE_MIN = 1e-12
 # The 2D warp tests a triangle's box against the polygon's edges with this slack times
 # the image's width plus height, on the CPU and in the viewer alike.
 BOUNDARY_BOX = 1e-9
+
+
+# Coordinates are refused beyond this magnitude: squares and products of four coordinates
+# (the kernels' cross products and squared norms) stay far from float64 overflow, and
+# below MIN_EXTENT far from underflow.
+MAX_COORDINATE = 1e50
+MIN_EXTENT = 1e-50
+# Polygons the command line generates (``polygon --count``) have at most this many vertices.
+MAX_POLYGON_VERTICES = 100_000
+
+# Generated cages pad the model by at most this many bounding-box diagonals (``margin``,
+# ``offset``).
+MAX_PADDING = 10.0
+
+# Keyframes are baked (glTF morph targets, video) at most this many frames per second.
+MAX_FPS = 1000
+
+# The largest image side rendered: what GL drivers commonly allow a framebuffer
+# (GL_MAX_RENDERBUFFER_SIZE).
+MAX_IMAGE_SIDE = 16384
+
+# Pillow's own decompression-bomb limit (2 x its warning threshold), stated here so the
+# message can name it
+MAX_IMAGE_PIXELS = 178_956_970
 
 
 # ------------------------------------------------------------------------------- arrays
@@ -161,6 +194,41 @@ def check_extent(vertices):
     if not (extent > FLAT_EXTENT * max(float(extent.max()), 1e-300)).all():
         raise InputError("the cage is flat (zero extent along an axis); it must enclose a "
                          "volume (an area in 2D)")
+
+
+def check_coordinates(points, source):
+    """Refuse NaN, infinite or out-of-range coordinates (see ``MAX_COORDINATE``).
+
+    Parameters
+    ----------
+    points : (N, dim) float64
+    source : what the message names
+    """
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise InputError(f"{source}: vertex {bad} has a NaN or infinite coordinate; fix the file")
+    big = np.abs(points).max(axis=1) > MAX_COORDINATE if len(points) else finite[:0]
+    if big.any():
+        bad = int(np.flatnonzero(big)[0])
+        raise InputError(f"{source}: vertex {bad} has a coordinate of magnitude "
+                         f"{np.abs(points[bad]).max():.3g}, over the {MAX_COORDINATE:.0e} that "
+                         "the coordinates handle exactly; scale the model down")
+
+
+def check_span(points, source):
+    """Refuse a point set too small to compute with (``MIN_EXTENT``) or flat to rounding.
+
+    Parameters
+    ----------
+    points : (N, dim) float64, finite and within ``MAX_COORDINATE``
+    source : what the message names
+    """
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    scale = float(np.abs(points).max()) if len(points) else 0.0
+    if extent < MIN_EXTENT or extent < 1e-12 * scale:
+        raise InputError(f"{source}: its vertices span only {extent:.3g} (coordinates up to "
+                         f"{scale:.3g}); scale it up or move it nearer the origin")
 
 
 # --------------------------------------------------------------------------- parameters

@@ -21,12 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .checks import MAX_COORDINATE, MAX_FPS, MAX_PADDING, MAX_POLYGON_VERTICES, check_span
 from .errors import InputError
 
-MAX_POLYGON_VERTICES = 100_000
-MAX_PADDING = 10.0  # cage --margin and --offset, in bounding-box diagonals
 SUGGESTED_K = 16  # the --sparse K a refusal for memory proposes
-MAX_FPS = 1000  # export --fps: frames baked per second of keyframes
 
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
@@ -227,6 +225,8 @@ def error_line(err, args):
     option that set it."""
     if err.param is not None and (err.param in OPTIONS or hasattr(args, err.param)):
         option = OPTIONS.get(err.param, "--" + err.param.replace("_", "-"))
+        if err.value is None:  # the option is missing, not wrong
+            return f"error: {option}: {err.problem}"
         return f"error: {option} {err.value}: {err.problem}"
     return f"error: {err}"
 
@@ -576,9 +576,9 @@ def cmd_polygon(args):
         raise InputError(f"{out}: a polygon file must end in .txt")
     flag, values = ("--circle", args.circle) if args.circle else ("--rect", args.rect)
     _finite(flag, *values)
-    if sum(abs(v) for v in values) > io.MAX_COORDINATE:
+    if sum(abs(v) for v in values) > MAX_COORDINATE:
         raise InputError(f"{flag} {' '.join(f'{v:g}' for v in values)}: the polygon would "
-                         f"reach past {io.MAX_COORDINATE:.0e}; give smaller numbers")
+                         f"reach past {MAX_COORDINATE:.0e}; give smaller numbers")
     count = args.count if args.count is not None else (16 if args.circle else 8)
     if count > MAX_POLYGON_VERTICES:
         raise InputError(f"--count {count}: give at most {MAX_POLYGON_VERTICES} vertices (every "
@@ -632,7 +632,7 @@ def cmd_cage(args):
                              "model's bounding-box diagonal)")
     check_output(out)
     vertices, faces = io.load_mesh(args.model)
-    io.check_extent(vertices, args.model)
+    check_span(vertices, args.model)
     resolution = DEFAULT_RESOLUTION if args.resolution is None else args.resolution
     offset = DEFAULT_OFFSET if args.offset is None else args.offset
     subdiv = 1 if args.subdiv is None else args.subdiv
@@ -695,7 +695,7 @@ def cmd_check_cage(args):
         raw_vertices, raw_faces = io.load_mesh(path)
         if len(raw_faces) == 0:
             raise InputError(f"{path}: has no faces; a cage must be a closed triangle mesh")
-        io.check_extent(raw_vertices, path)
+        check_span(raw_vertices, path)
         vertices, faces, _ = io.weld(raw_vertices, raw_faces)
         points = io.load_mesh(args.model)[0] if args.model else None
         report = check_cage(vertices, faces, points)

@@ -26,4 +26,9 @@ class InputError(ValueError):
 
     def __init__(self, message, *, param=None, value=None):
         self.problem, self.param, self.value = message, param, value
-        super().__init__(message if param is None else f"{param}={value!r}: {message}")
+        if param is None:
+            super().__init__(message)
+        elif value is None:  # the parameter is missing, not wrong
+            super().__init__(f"{param}: {message}")
+        else:
+            super().__init__(f"{param}={value!r}: {message}")

@@ -453,10 +453,10 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
     if w.method == "green" and poses is None:
         raise InputError(
             f"{path}: Green coordinates are not a skin: the deformed point depends on the "
-            "cage's face normals, which no joint transform carries. Give --poses POSES "
-            "(keyframes saved by the viewer window) to bake them as morph targets")
+            "cage's face normals, which no joint transform carries. Give keyframes (the poses "
+            "the viewer window saves) to bake them as morph targets", param="poses")
     if influences < 1:
-        raise InputError(f"--influences {influences}: give at least 1")
+        raise InputError("give at least 1", param="influences", value=influences)
     if poses is not None:
         poses = np.asarray(poses, dtype=np.float64)
         times = np.asarray(times, dtype=np.float64)
@@ -466,7 +466,8 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
     if w.dim == 3:
         faces = w.model_faces if faces is None else faces
         if faces is None:
-            raise InputError("the weights hold no model faces; pass the model's faces (--model MODEL)")
+            raise InputError("the weights hold no model faces; pass the model's faces",
+                             param="model")
         faces = np.asarray(faces, dtype=np.int64)
         to_scene = np.asarray
     else:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checks import POINTS_MATCH, WELD
+from .checks import MAX_IMAGE_PIXELS, POINTS_MATCH, WELD, check_coordinates, check_span
 from .errors import InputError
 
 __all__ = [
@@ -44,14 +44,6 @@ __all__ = [
 FORMAT = "cagedeform-weights"
 VERSION = 1
 METHODS = ("mvc", "harmonic", "green")
-# Coordinates are refused beyond this magnitude: squares and products of four coordinates
-# (the kernels' cross products and squared norms) stay far from float64 overflow, and
-# below MIN_EXTENT far from underflow.
-MAX_COORDINATE = 1e50
-MIN_EXTENT = 1e-50
-# Pillow's own decompression-bomb limit (2 x its warning threshold), stated here so the
-# message can name it
-MAX_IMAGE_PIXELS = 178_956_970
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif", ".webp"}
 MESH_SUFFIXES = {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}
 
@@ -88,41 +80,6 @@ def load_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"{path}: holds no vertices; give a mesh file with vertices and faces")
     check_coordinates(vertices, path)
     return vertices, faces
-
-
-def check_coordinates(points, source):
-    """Refuse NaN, infinite or out-of-range coordinates (see ``MAX_COORDINATE``).
-
-    Parameters
-    ----------
-    points : (N, dim) float64
-    source : what the message names
-    """
-    finite = np.isfinite(points).all(axis=1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
-        raise InputError(f"{source}: vertex {bad} has a NaN or infinite coordinate; fix the file")
-    big = np.abs(points).max(axis=1) > MAX_COORDINATE if len(points) else finite[:0]
-    if big.any():
-        bad = int(np.flatnonzero(big)[0])
-        raise InputError(f"{source}: vertex {bad} has a coordinate of magnitude "
-                         f"{np.abs(points[bad]).max():.3g}, over the {MAX_COORDINATE:.0e} that "
-                         "the coordinates handle exactly; scale the model down")
-
-
-def check_extent(points, source):
-    """Refuse a point set too small to compute with (``MIN_EXTENT``) or flat to rounding.
-
-    Parameters
-    ----------
-    points : (N, dim) float64, finite and within ``MAX_COORDINATE``
-    source : what the message names
-    """
-    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
-    scale = float(np.abs(points).max()) if len(points) else 0.0
-    if extent < MIN_EXTENT or extent < 1e-12 * scale:
-        raise InputError(f"{source}: its vertices span only {extent:.3g} (coordinates up to "
-                         f"{scale:.3g}); scale it up or move it nearer the origin")
 
 
 @dataclass
@@ -245,7 +202,7 @@ def make_cage(vertices: np.ndarray, faces: np.ndarray | None = None, *,
             raise InputError(f"{source}: a cage without faces is a 2D polygon, (M, 2) "
                              f"vertices; got shape {vertices.shape}")
         check_coordinates(vertices, source)
-        check_extent(vertices, source)
+        check_span(vertices, source)
         validate_polygon(vertices, source)
         return Cage(vertices, None, np.arange(len(vertices)), [])
     faces = np.asarray(faces, dtype=np.int64)
@@ -257,7 +214,7 @@ def make_cage(vertices: np.ndarray, faces: np.ndarray | None = None, *,
             faces.max() >= len(vertices):
         raise InputError(f"{source}: faces must be (F, 3) indices of its vertices")
     check_coordinates(vertices, source)
-    check_extent(vertices, source)
+    check_span(vertices, source)
     welded, faces, raw_to_welded = weld(vertices, faces)
     notes = []
     if len(welded) < len(vertices):

@@ -175,9 +175,9 @@ def test_too_large_a_system_is_refused_up_front():
     V, F = box_cage([0, 0, 0], [1, 1, 1])
     P = interior_points(10, [0] * 3, [1] * 3)
     need = bem_memory_estimate(10, 8, 6 * 4**6, 12 * 4**6)
-    with pytest.raises(InputError, match=r"--refine 6: .* GiB .* use --refine \d"):
+    with pytest.raises(InputError, match=r"refine=6: .* GiB .* refine \d times or less"):
         bem_3d(P, V, F, refine=6, memory_limit=need - 1)
-    with pytest.raises(InputError, match="--refine"):
+    with pytest.raises(InputError, match="refine=-1: use 0 to"):
         bem_3d(P, V, F, refine=-1)
 
 
@@ -203,7 +203,7 @@ def test_cli_bem_names_the_solver(tmp_path, capsys):
     assert main(["info", str(out)]) == 0
     assert "solver: boundary elements" in capsys.readouterr().out
     assert main(["weights", *args, "--refine", "1"]) == 2
-    assert "--solver bem" in capsys.readouterr().err
+    assert "error: --refine 1: only for the boundary-element solver (bem)" in capsys.readouterr().err
     assert main(["weights", *args[:3], "mvc", *args[4:], "--solver", "bem"]) == 2
 
 

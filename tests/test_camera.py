@@ -30,7 +30,7 @@ def test_auto_up_follows_the_ground_plane():
     both[:, 1] -= both[:, 1].min()
     assert resolve_up("auto", both) == "y"
     assert resolve_up("x", V) == "x"
-    with pytest.raises(InputError, match="--up"):
+    with pytest.raises(InputError, match="up='w': choose one of"):
         resolve_up("w", V)
 
 
@@ -76,5 +76,5 @@ def test_framed_points_modes():
     assert sorted(np.unique(framed_points("rest", rest, deformed, rest_cage, cage))) == [0, 2]
     both = framed_points("both", rest, deformed, rest_cage, cage)
     assert both.shape == (10, 3) and sorted(np.unique(both)) == [0, 1, 2, 3]
-    with pytest.raises(InputError, match="--frame"):
+    with pytest.raises(InputError, match="frame=.*: choose one of"):
         framed_points("all", rest, deformed)

@@ -426,8 +426,9 @@ def test_polygon_options(tmp_path, capsys, shape, values, count):
        background=st.lists(NUMBER, min_size=1, max_size=5).map(",".join),
        camera=st.lists(NUMBER, min_size=1, max_size=11).map(",".join))
 def test_viewer_option_parsers(size, color, background, camera):
+    from precompute.checks import MAX_IMAGE_SIDE
     from viewer.camera import parse_camera
-    from viewer.cli import MAX_SIZE, parse_background, parse_color, parse_size
+    from viewer.cli import parse_background, parse_color, parse_size
 
     def parsed(parse, text):
         try:
@@ -437,7 +438,7 @@ def test_viewer_option_parsers(size, color, background, camera):
             return None
 
     value = parsed(parse_size, size)
-    assert value is None or all(1 <= v <= MAX_SIZE for v in value)
+    assert value is None or all(1 <= v <= MAX_IMAGE_SIDE for v in value)
     value = parsed(parse_color, color)
     assert value is None or isinstance(value, int)
     value = parsed(parse_background, background)

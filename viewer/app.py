@@ -375,7 +375,7 @@ class App(context.GPUObjects):
             return
         if len(self.sequence) < 2:
             raise InputError("playback needs at least two keyframes: K adds the current pose, "
-                             "--poses FILE loads a sequence")
+                             "and a keyframe file loads a sequence")
         self.editor.cancel()
         self.playback.play(self.clock())
         self.say(f"playing {len(self.sequence)} keyframes, {self.sequence.duration:.1f} s "

@@ -147,7 +147,7 @@ def resolve_up(up, points):
     points : (N, 3) float, the model at rest
     """
     if up not in UP_CHOICES:
-        raise InputError(f"--up {up!r}: choose one of {', '.join(UP_CHOICES)}")
+        raise InputError(f"choose one of {', '.join(UP_CHOICES)}", param="up", value=up)
     if up != "auto":
         return up
     return "z" if ground_axis(points, 2) and not ground_axis(points, 1) else "y"
@@ -175,7 +175,7 @@ def framed_points(mode, rest, deformed, rest_cage=None, cage=None):
     (K, 3) float64
     """
     if mode not in FRAME_CHOICES:
-        raise InputError(f"--frame {mode!r}: choose one of {', '.join(FRAME_CHOICES)}")
+        raise InputError(f"choose one of {', '.join(FRAME_CHOICES)}", param="frame", value=mode)
     poses = {"rest": [rest, rest_cage], "deformed": [deformed, cage]}
     parts = poses["rest"] + poses["deformed"] if mode == "both" else poses[mode]
     return np.vstack([np.asarray(p, dtype=np.float64).reshape(-1, 3)

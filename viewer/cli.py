@@ -20,14 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from precompute import __version__
+from precompute.checks import MAX_IMAGE_SIDE
 from precompute.cli import Parser, parse, run_command
 from precompute.errors import InputError
 
 from .camera import CAMERA_HELP, FRAME_CHOICES, FRAME_HELP, UP_CHOICES, UP_HELP
 
 DEFAULT_SIZE = (800, 800)
-# the largest framebuffer side GL drivers commonly allow (GL_MAX_RENDERBUFFER_SIZE)
-MAX_SIZE = 16384
 EPILOG = """examples:
   cage-viewer render assets/demo/model.obj W.npz -o rest.png
   cage-viewer render assets/demo/model.obj W.npz --cage assets/demo/cage_bent.obj \\
@@ -197,8 +196,8 @@ def parse_size(text):
         size = size * 2
     if len(size) != 2 or min(size) < 1:
         raise InputError(f"--size {text!r}: expected WxH with positive integers, e.g. 800x600")
-    if max(size) > MAX_SIZE:
-        raise InputError(f"--size {text!r}: at most {MAX_SIZE} pixels a side (what GL "
+    if max(size) > MAX_IMAGE_SIDE:
+        raise InputError(f"--size {text!r}: at most {MAX_IMAGE_SIDE} pixels a side (what GL "
                          "renderers draw into)")
     return size
 

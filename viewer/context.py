@@ -93,8 +93,8 @@ def check_samples(ctx, samples):
     limit = int(ctx.max_samples)
     if samples != 0 and not (0 < samples <= limit and samples & (samples - 1) == 0):
         counts = ", ".join(str(2**k) for k in range(limit.bit_length()) if 2**k <= limit)
-        raise InputError(f"--samples {samples}: give 0 (none) or one of {counts} (this "
-                         f"OpenGL's GL_MAX_SAMPLES is {limit})")
+        raise InputError(f"give 0 (none) or one of {counts} (this OpenGL's GL_MAX_SAMPLES is "
+                         f"{limit})", param="samples", value=samples)
     return samples
 
 
