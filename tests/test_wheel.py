@@ -90,3 +90,44 @@ def test_command_lines_run_from_site_packages(installed, tmp_path):
 
     with Image.open(tmp_path / "bent.png") as img, Image.open(tmp_path / "checker.png") as src:
         assert img.size == src.size
+
+
+def test_read_only_site_packages_cache_in_the_user_folder(installed, tmp_path):
+    """Where the installed package cannot be written (a system-wide install), numba keeps
+    its cache in the user's cache folder and the commands still run.
+
+    Site-packages is made read-only by a read-only bind mount in a mount namespace of the
+    commands' own when running as root (whom file modes do not stop), else by file modes."""
+    bin_dir, site = installed
+    for cached in site.glob("*/__pycache__/*.nb[ic]"):
+        cached.unlink()  # left by another test: this one must compile
+    for name in ("checker.png", "polygon.txt"):
+        shutil.copy(ROOT / "assets" / "demo" / name, tmp_path / name)
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env["HOME"] = str(home)
+    pre = str(bin_dir / "cage-precompute")
+    commands = [[pre, "weights", "checker.png", "polygon.txt", "-m", "mvc", "--grid", "16",
+                 "-o", "W.npz", "--quiet"], [pre, "info", "W.npz"]]
+    folders = []
+    if os.geteuid() == 0:
+        if shutil.which("unshare") is None:
+            missing("unshare (util-linux) is not installed; it makes site-packages read-only")
+        script = (f'mount --bind -o ro "{site}" "{site}" && touch "{site}/probe" 2>/dev/null '
+                  f'&& exit 3; ' + " && ".join(
+                      " ".join(f'"{word}"' for word in cmd) for cmd in commands))
+        commands = [["unshare", "--mount", "--propagation", "private", "sh", "-c", script]]
+    else:
+        folders = [p for p in site.rglob("*") if p.is_dir()] + [site]
+        for folder in folders:
+            folder.chmod(0o555)
+    try:
+        outputs = [_run(cmd, tmp_path, timeout=600, env=env) for cmd in commands]
+    finally:
+        for folder in folders:
+            folder.chmod(0o755)
+    assert "mvc" in outputs[-1]
+    assert not list(site.glob("*/__pycache__/*.nbi"))
+    assert list((home / ".cache" / "numba").rglob("*.nbi")), "no numba cache in the user folder"
