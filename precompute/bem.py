@@ -27,6 +27,21 @@ exactly ``q = n . grad`` for linear data. Partition of unity and linear reproduc
 therefore exact up to the solve's rounding, at every refinement; the refinement decides
 only how close u_i is to the harmonic function (it converges as the sub-faces shrink).
 
+Evaluation (3D): phi of the refined cage times the hat functions is phi of the cage
+itself (the hat functions are linear on each cage face), and the single layer splits on
+each cage face f into that of the mean flux of its sub-faces, ``psi_f qbar_f``, and that of
+the deviations ``q_s - qbar_f``, so::
+
+    u_i(x) = phi_i(x) + sum_f psi_f(x) qbar_{f,i} + sum_s psi_s(x) (q_{s,i} - qbar_{f(s),i})
+
+The first two terms are ``green_3d`` at the cage (F faces, not F * 4**refine). The last
+is a matrix product with a single-layer matrix by quadrature, in closed form
+(``green.single_layer_3d``) only for the sub-faces of cage faces within ``NEAR`` sub-face
+lengths of the point. Linear data have no deviation and the deviations of the M weights
+sum to zero on every sub-face, so the quadrature leaves partition of unity and linear
+reproduction exact; it changes the weights by about 1e-4 (measured on the horse-sized
+case of ``bench/bem.py``).
+
 2D: the single layer of the logarithm is not invertible when the polygon's logarithmic
 capacity is 1; the solve works on the polygon scaled to unit diameter (capacity below 1
 then; coordinates do not depend on the scale).
@@ -39,11 +54,14 @@ import time
 
 import numpy as np
 import scipy.linalg
+from numba import njit, prange
 
+from precompute.cage import point_triangle_closest
 from precompute.cagetables import bounding_box, check_cage_3d, check_points, check_polygon
 from precompute.errors import InputError
-from precompute.green import green_2d, green_3d
+from precompute.green import green_2d, green_3d, single_layer_3d
 from precompute.harmonic import _outside_extension, available_memory
+from precompute.numerics import JIT
 from precompute.progress import iter_chunks
 
 __all__ = ["DEFAULT_REFINE", "DEFAULT_REFINE_2D", "bem_2d", "bem_3d", "bem_memory_estimate",
@@ -54,7 +72,21 @@ DEFAULT_REFINE_2D = 6
 MAX_REFINE = 8
 SOLVER_NAME = "boundary elements, collocation at sub-face centroids, LU (LAPACK)"
 BASE_BYTES = 200 * 2**20  # the interpreter with numpy, scipy and numba loaded
-SCRATCH_BYTES = 64 * 2**20  # per-chunk Green coordinates at the refined cage
+SCRATCH_BYTES = 64 * 2**20  # per-chunk single-layer matrix (points x sub-faces)
+# Single layer of the flux deviations at a point, by the distance from a sub-face's
+# centroid in units of the sub-face's longest edge: the centroid rule beyond FAR, a
+# degree-5 Gauss rule beyond MID, that rule on each of its 4 quarters within; the closed
+# form for every sub-face of a cage face within NEAR of the face.
+FAR, MID, NEAR = 3.0, 1.0, 0.25
+# Dunavant's 7-point rule, exact to degree 5: barycentric points and weights
+_G7_A = (0.059715871789770, 0.470142064105115)
+_G7_B = (0.797426985353087, 0.101286507323456)
+_G7_POINTS = np.array([[1 / 3, 1 / 3, 1 / 3],
+                       [_G7_A[0], _G7_A[1], _G7_A[1]], [_G7_A[1], _G7_A[0], _G7_A[1]],
+                       [_G7_A[1], _G7_A[1], _G7_A[0]],
+                       [_G7_B[0], _G7_B[1], _G7_B[1]], [_G7_B[1], _G7_B[0], _G7_B[1]],
+                       [_G7_B[1], _G7_B[1], _G7_B[0]]])
+_G7_WEIGHTS = np.array([0.225] + [0.132394152788506] * 3 + [0.125939180544827] * 3)
 
 
 def refine_cage(cage_vertices, cage_faces, refine):
@@ -183,6 +215,154 @@ def _evaluate(points, inside, chunk, progress, green, combine, outside):
     return W
 
 
+def _split_fluxes(flux, n_faces):
+    """The mean flux on each cage face and each sub-face's deviation from it.
+
+    Parameters
+    ----------
+    flux : (S, M) float64, sub-faces ``f k .. f k + k - 1`` the children of face f
+    n_faces : int, F = S / k
+
+    Returns
+    -------
+    mean : (F, M) float64
+    deviation : (S, M) float64, each face's children sum to 0 (all have one area)
+    """
+    k = flux.shape[0] // n_faces
+    mean = flux.reshape(n_faces, k, -1).mean(axis=1)
+    return mean, flux - np.repeat(mean, k, axis=0)
+
+
+def _quadrature_tables(Vr, Fr):
+    """Per sub-face: centroid (3, S), area / (4 pi) (S,), longest edge (S,), the points
+    of the 7-point rule (S, 3, 8; the 8th of weight 0) and of that rule on each of its 4
+    quarters (S, 3, 28), and the weights of the two rules, (8,) and (28,)."""
+    T = Vr[Fr]
+    a, b, c = T[:, 0], T[:, 1], T[:, 2]
+    ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
+    quarters = np.stack([np.stack(q, axis=1) for q in ((a, ab, ca), (ab, b, bc), (ca, bc, c),
+                                                       (ab, bc, ca))], axis=1)
+    rule = np.vstack((_G7_POINTS, _G7_POINTS[:1]))  # 8 points: lanes of whole vectors
+    g7 = np.ascontiguousarray(np.einsum("qk,skd->sdq", rule, T))
+    g28 = np.einsum("qk,sckd->sdcq", _G7_POINTS, quarters).reshape(-1, 3, 28)
+    w7 = np.append(_G7_WEIGHTS, 0.0)
+    w28 = np.tile(_G7_WEIGHTS / 4.0, 4)
+    weight = np.linalg.norm(np.cross(b - a, c - a), axis=1) / (8.0 * np.pi)
+    length = np.linalg.norm(T - np.roll(T, 1, axis=1), axis=2).max(axis=1)
+    return (np.ascontiguousarray(T.mean(axis=1).T), weight, length, g7,
+            np.ascontiguousarray(g28), w7, w28)
+
+
+# reassociation lets the rule's sum vectorise over its points
+@njit(inline="always", **{**JIT, "fastmath": {"reassoc"}})
+def _rule(x, y, z, G, w):
+    """Sum of ``w[q] / |x - G[:, q]|``: a quadrature rule at points G (3, Q)."""
+    acc = 0.0
+    for q in range(w.shape[0]):
+        dx, dy, dz = x - G[0, q], y - G[1, q], z - G[2, q]
+        acc += w[q] / np.sqrt(dx * dx + dy * dy + dz * dz)
+    return acc
+
+
+@njit(parallel=True, **{**JIT, "fastmath": {"reassoc"}})
+def _far_single_layer(X, centroid, weight, length, g7, w7, g28, w28, centre, reach, far,
+                      mid, K):
+    """``K[p, s]``: the single layer of a unit density on sub-face s at ``X[p]`` by
+    quadrature: the centroid rule beyond ``far`` times the sub-face's longest edge from
+    its centroid, the 7-point rule beyond ``mid``, that rule on its quarters within;
+    (n, S) out.
+
+    ``centroid`` is (3, S); the k = S / F children of cage face f, sub-faces f k ..
+    f k + k - 1, all take the centroid rule when ``X[p]`` lies farther than ``reach[f]``
+    from ``centre[f]``.
+    """
+    far2 = far * far
+    mid2 = mid * mid
+    k = centroid.shape[1] // centre.shape[0]
+    for p in prange(X.shape[0]):
+        x, y, z = X[p, 0], X[p, 1], X[p, 2]
+        row = K[p]
+        for s in range(centroid.shape[1]):  # vectorised: the centroid rule everywhere
+            dx, dy, dz = x - centroid[0, s], y - centroid[1, s], z - centroid[2, s]
+            row[s] = weight[s] / np.sqrt(dx * dx + dy * dy + dz * dz)
+        for f in range(centre.shape[0]):
+            dx, dy, dz = x - centre[f, 0], y - centre[f, 1], z - centre[f, 2]
+            if dx * dx + dy * dy + dz * dz >= reach[f] * reach[f]:
+                continue
+            for s in range(f * k, f * k + k):
+                dx, dy, dz = x - centroid[0, s], y - centroid[1, s], z - centroid[2, s]
+                r2 = dx * dx + dy * dy + dz * dz
+                h2 = length[s] * length[s]
+                if r2 >= mid2 * h2:
+                    if r2 < far2 * h2:
+                        row[s] = weight[s] * _rule(x, y, z, g7[s], w7)
+                else:
+                    row[s] = weight[s] * _rule(x, y, z, g28[s], w28)
+
+
+@njit(parallel=True, **JIT)
+def _near_faces(X, V, F, centre, radius, reach, near):
+    """``near[p, f]``: ``X[p]`` lies within ``reach[f]`` of triangle f, whose bounding
+    sphere is ``centre[f]``, ``radius[f]``; (n, F) bool out."""
+    for p in prange(X.shape[0]):
+        for f in range(F.shape[0]):
+            dx, dy, dz = X[p, 0] - centre[f, 0], X[p, 1] - centre[f, 1], X[p, 2] - centre[f, 2]
+            hit = False
+            if np.sqrt(dx * dx + dy * dy + dz * dz) <= radius[f] + reach[f]:
+                d2 = point_triangle_closest(X[p], V, F[f, 0], F[f, 1], F[f, 2])[0]
+                hit = d2 <= reach[f] * reach[f]
+            near[p, f] = hit
+
+
+def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
+    """Weights (N, M) at the points, inside the cage from the fluxes, outside by mean
+    value coordinates.
+
+    The single layer of the fluxes is split on each cage face into that of their mean,
+    in closed form together with the double layer (``green_3d`` on the cage itself), and
+    that of the deviations from the mean, by quadrature (``_far_single_layer``) except
+    in closed form within NEAR of the face. Linear data have no deviation, and the
+    deviations of the M weights sum to 0 on every sub-face (so do the fluxes), so
+    partition of unity and linear reproduction stay exact whatever the quadrature.
+    """
+    n_faces, n_sub = faces.shape[0], Fr.shape[0]
+    k = n_sub // n_faces
+    mean, deviation = _split_fluxes(flux, n_faces)
+    centroid, weight, length, g7, g28, w7, w28 = _quadrature_tables(Vr, Fr)
+    rows = np.flatnonzero(inside)
+    X = points[rows]
+    corners = V[faces]
+    centre = corners.mean(axis=1)
+    radius = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
+    longest = length.reshape(n_faces, k).max(axis=1)
+    near = np.empty((X.shape[0], n_faces), dtype=bool)
+    _near_faces(X, V, faces, centre, radius, NEAR * longest, near)
+    closed = []  # (face, its near points ascending, the closed form at them (n, k))
+    for f in np.flatnonzero(near.any(axis=0)):
+        at = np.flatnonzero(near[:, f])
+        used, local = np.unique(Fr[f * k:(f + 1) * k], return_inverse=True)
+        closed.append((f, at, single_layer_3d(X[at], Vr[used], local.reshape(k, 3))))
+    del near
+
+    W = np.empty((points.shape[0], flux.shape[1]))
+    for sl in iter_chunks(rows.size, chunk, progress):
+        phi, psi = green_3d(X[sl], V, faces)
+        K = np.empty((sl.stop - sl.start, n_sub))
+        _far_single_layer(X[sl], centroid, weight, length, g7, w7, g28, w28, centre,
+                          radius + FAR * longest, FAR, MID, K)
+        for f, at, psi_f in closed:
+            lo, hi = np.searchsorted(at, (sl.start, sl.stop))
+            K[at[lo:hi] - sl.start, f * k:(f + 1) * k] = psi_f[lo:hi]
+        phi += psi @ mean
+        phi += K @ deviation
+        W[rows[sl]] = phi
+    if rows.size < points.shape[0]:
+        W[~inside] = _outside_extension(points[~inside], V, faces)
+        if progress is not None:
+            progress.update(points.shape[0] - rows.size)
+    return W
+
+
 def _bind(points, V, faces, refine, inside, progress, memory_limit):
     """Shared body of ``bem_3d`` / ``bem_2d`` (``faces`` None in 2D)."""
     timings = {}
@@ -226,10 +406,13 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
         from precompute.bind import inside_mask
 
         inside = inside_mask(points, V, faces)
-    combine = np.vstack((hat, flux))
-    chunk = max(64, SCRATCH_BYTES // (8 * (n_ref + n_sub)))
-    W = _evaluate(Pn, np.asarray(inside, bool), chunk, progress, green, combine,
-                  lambda X: _outside_extension(X, Vn, faces))
+    inside = np.asarray(inside, bool)
+    if dim == 3:
+        W = _evaluate_3d(Pn, inside, Vn, faces, Vr, Fr, flux,
+                         max(64, SCRATCH_BYTES // (8 * n_sub)), progress)
+    else:
+        W = _evaluate(Pn, inside, max(64, SCRATCH_BYTES // (8 * (n_ref + n_sub))), progress,
+                      green, np.vstack((hat, flux)), lambda X: _outside_extension(X, Vn, None))
     timings["evaluate_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     info = {
@@ -241,7 +424,7 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
         "refined_vertices": int(n_ref),
         "linear_solver": SOLVER_NAME,
         "rcond": rcond,
-        "points_outside": int((~np.asarray(inside, bool)).sum()),
+        "points_outside": int((~inside).sum()),
         "memory_estimate_bytes": int(estimate),
         "memory_limit_bytes": int(limit),
         "timings": timings,

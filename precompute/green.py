@@ -94,6 +94,7 @@ __all__ = [
     "green_3d",
     "scaled_normals_2d",
     "scaled_normals_3d",
+    "single_layer_3d",
     "stretch_2d",
     "stretch_3d",
 ]
@@ -332,7 +333,7 @@ def _exterior_3d(l, px, py, pz, V, F, geo, live, VA, phi, psi):
 
 @njit(parallel=True, **JIT)
 def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, snap, blocks,
-                     phi, psi, wn):
+                     phi, psi, wn, cage):
     m = V.shape[0]
     n_edges = edges.shape[0]
     n_groups = (P.shape[0] + LANES - 1) // LANES
@@ -353,13 +354,15 @@ def _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, s
                             VA, ED, EL, LM, LX, FW, acc, lane)
             for l in range(hi - lo):
                 p = lo + l
+                for f in range(F.shape[0]):
+                    psi[p, f] = FW[f, 3, l]
+                if not cage:  # the single layer alone (single_layer_3d)
+                    continue
                 # on a face plane the sign of the solid angle hangs on rounding: the
                 # caller takes the direct value there
                 wn[p] = lane[2, l] / (4.0 * np.pi) if lane[3, l] > snap else np.nan
                 for i in range(m):
                     phi[p, i] = acc[i, l]
-                for f in range(F.shape[0]):
-                    psi[p, f] = FW[f, 3, l]
                 if lane[0, l] <= snap or lane[1, l] <= 0.0:
                     _on_cage_3d(l, V, F, live, edges, face_edge, VA, ED, FW, snap, phi[p])
                 elif lane[2, l] < 2.0 * np.pi:
@@ -405,12 +408,40 @@ def green_3d(points, cage_vertices, cage_faces, *, progress=None, chunk=None, wi
     wn = np.empty(P.shape[0]) if winding is None else winding
     for sl in iter_chunks(P.shape[0], chunk or DEFAULT_CHUNK, progress):
         _green_3d_kernel(P[sl], V, F, geo, live, edges, lengths, face_edge, face_sign, snap,
-                         lane_blocks(sl.stop - sl.start), phi[sl], psi[sl], wn[sl])
+                         lane_blocks(sl.stop - sl.start), phi[sl], psi[sl], wn[sl], True)
     if winding is not None:
         near = ~np.isfinite(winding)
         if near.any():
             winding[near] = winding_number_3d(P[near], V, F)
     return phi, psi
+
+
+def single_layer_3d(points, vertices, faces):
+    """The single layer of a unit density on each triangle, ``integral of 1 / (4 pi r)``.
+
+    The face coordinate psi of ``green_3d`` without its cage semantics: the triangles
+    need not close (a patch of a cage), and no point is treated as outside or on the
+    cage (the single layer is continuous everywhere).
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+    vertices : (M, 3) float64
+    faces : (K, 3) int
+
+    Returns
+    -------
+    psi : (N, K) float64, 0 for a degenerate face
+    """
+    P = check_points(points, 3)
+    V, F = check_cage_3d(vertices, faces)
+    geo, live, edges, lengths, face_edge, face_sign = _face_tables(V, F)
+    psi = np.empty((P.shape[0], F.shape[0]))
+    if P.shape[0]:
+        _green_3d_kernel(P, V, F, geo, live, edges, lengths, face_edge, face_sign, 0.0,
+                         lane_blocks(P.shape[0]), np.empty((0, V.shape[0])), psi,
+                         np.empty(0), False)
+    return psi
 
 
 def _rowdot(x, y):

@@ -235,3 +235,33 @@ def test_progress_counts_every_point():
     bar = ProgressCounter()
     bem_3d(P, V, F, refine=1, progress=bar)
     assert bar.n == 3
+
+
+def test_split_evaluation_matches_the_closed_form():
+    """The coordinates evaluated from the fluxes by the split single layer (closed form
+    for the mean flux per cage face and near a face, quadrature of the deviations
+    elsewhere) against the closed form of every sub-face, at points from 1e-9 of the
+    cage to deep inside."""
+    from precompute.bem import _evaluate_3d
+    from precompute.green import green_3d
+
+    V, F = l_box()
+    Vr, Fr, hat, _ = refine_cage(V, F, 2)
+    rng = np.random.default_rng(4)
+    # a flux that varies smoothly across each face and jumps between faces
+    centroids = Vr[Fr].mean(axis=1)
+    flux = np.sin(centroids @ rng.normal(size=(3, V.shape[0])) * 3.0) + rng.normal(
+        size=(F.shape[0], V.shape[0])).repeat(16, axis=0)
+    face = rng.integers(0, F.shape[0], 300)
+    bary = rng.dirichlet([1, 1, 1], 300)
+    normal = np.cross(V[F[face, 1]] - V[F[face, 0]], V[F[face, 2]] - V[F[face, 0]])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    depth = 10.0 ** rng.uniform(-9, -0.5, 300)
+    P = np.einsum("pk,pkd->pd", bary, V[F[face]]) - depth[:, None] * normal
+    P = np.vstack([P, interior_points(100, [0, 0, 0], [2, 2, 1])])
+    P = P[~((P[:, 0] > 1.0) & (P[:, 1] > 1.0))]
+    inside = np.ones(len(P), bool)
+    W = _evaluate_3d(P, inside, V, F, Vr, Fr, flux, 128, None)
+    phi, psi = green_3d(P, Vr, Fr)
+    exact = phi @ hat + psi @ flux
+    assert np.abs(W - exact).max() <= 1e-4 * np.abs(flux).max()

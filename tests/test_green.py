@@ -9,6 +9,7 @@ from precompute.green import (
     green_3d,
     scaled_normals_2d,
     scaled_normals_3d,
+    single_layer_3d,
     stretch_2d,
     stretch_3d,
 )
@@ -275,6 +276,30 @@ def test_quadrature_3d_non_convex_cage():
         assert np.abs(psi[p] - psi_q[p]).max() <= 1e-6 * np.abs(psi_q[p]).max()
     rec = phi @ V + psi @ unit_normals(V, F)
     assert np.abs(rec - X).max() <= REPRO_TOL * diag(V)
+
+
+def test_single_layer_of_an_open_patch():
+    """psi of triangles that close no volume, at points off, near and in their planes:
+    the independent quadrature, and additivity over a triangle split into 4."""
+    import trimesh
+
+    V = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.1], [0.2, 0.9, -0.1], [1.1, 1.0, 0.3]])
+    F = np.array([[0, 1, 2], [1, 3, 2]])
+    X = np.array([[0.3, 0.3, 0.5], [0.4, 0.3, 0.04], [2.0, -1.0, 0.3], [-0.5, 0.2, 0.0],
+                  [0.8, 0.8, -0.6]])
+    psi = single_layer_3d(X, V, F)
+    _, psi_q = quadrature_3d(X, V, F)
+    assert np.abs(psi - psi_q).max() <= 1e-6 * psi_q.max()
+    # on the patch itself (its corner, an edge, inside a face): the sum of the parts
+    Y = np.vstack([X, V[0], 0.5 * (V[1] + V[2]), V[[0, 1, 2]].mean(axis=0)])
+    Vs, Fs = trimesh.remesh.subdivide(V, F)
+    parts = single_layer_3d(Y, Vs, Fs)
+    whole = single_layer_3d(Y, V, F)
+    assert np.abs(parts.reshape(len(Y), 2, 4).sum(axis=2) - whole).max() <= 1e-13
+    # a closed cage: the face coordinates of green_3d at inside points
+    Vc, Fc, A = l_prism()
+    Xc = np.array([[0.5, 0.5, 0.5], [0.9, 0.9, 0.5]]) @ A.T + np.array([0.3, -0.2, 0.5])
+    assert np.abs(single_layer_3d(Xc, Vc, Fc) - green_3d(Xc, Vc, Fc)[1]).max() <= 1e-14
 
 
 def quadrature_2d(X, P, n_sub=64, order=10):
