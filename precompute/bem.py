@@ -56,11 +56,13 @@ import numpy as np
 import scipy.linalg
 from numba import njit, prange
 
+from precompute import memory
 from precompute.cage import point_triangle_closest
-from precompute.cagetables import bounding_box, check_cage_3d, check_points, check_polygon
+from precompute.cagetables import bounding_box
+from precompute.checks import check_cage_3d, check_points, check_polygon
 from precompute.errors import InputError
 from precompute.green import green_2d, green_3d, single_layer_3d
-from precompute.harmonic import _outside_extension, available_memory
+from precompute.harmonic import _outside_extension
 from precompute.numerics import JIT
 from precompute.progress import iter_chunks
 
@@ -167,12 +169,12 @@ def bem_memory_estimate(n_points, m, n_refined_vertices, n_sub):
 def _check_refine(refine):
     if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or not (
             0 <= refine <= MAX_REFINE):
-        raise InputError(f"--refine {refine}: use 0 to {MAX_REFINE}")
+        raise InputError(f"use 0 to {MAX_REFINE}", param="refine", value=refine)
     return int(refine)
 
 
 def _check_memory(n_points, m, n_ref, n_sub, refine, memory_limit, per_round):
-    limit = available_memory() if memory_limit is None else int(memory_limit)
+    limit = memory.available_memory() if memory_limit is None else int(memory_limit)
     need = bem_memory_estimate(n_points, m, n_ref, n_sub)
     if need > limit:
         fits = refine
@@ -181,13 +183,12 @@ def _check_memory(n_points, m, n_ref, n_sub, refine, memory_limit, per_round):
                 n_sub // per_round ** (refine - fits + 1)) > limit:
             fits -= 1
         fits -= 1
-        gib = 2.0 ** 30
-        advice = (f"use --refine {fits} or less" if fits >= 0 else
-                  "use fewer points (or --solver grid)")
+        advice = (f"refine {fits} times or less" if fits >= 0 else
+                  "use fewer points (or the grid solver)")
         raise InputError(
-            f"--refine {refine}: a boundary-element solve with {n_sub} sub-faces, {m} cage "
-            f"vertices and {n_points} points needs about {need / gib:.1f} GiB but "
-            f"{limit / gib:.1f} GiB is available; {advice}")
+            f"a boundary-element solve with {n_sub} sub-faces, {m} cage vertices and "
+            f"{n_points} points needs about {memory.size_text(need)} but "
+            f"{memory.size_text(limit)} is available; {advice}", param="refine", value=refine)
     return need, limit
 
 

@@ -41,7 +41,7 @@ Discretisation
   continuous across the cage and reproduce linear functions, but outside they are an
   extension (possibly negative), not harmonic coordinates.
 """
-import os
+import math
 import time
 
 import numba
@@ -49,7 +49,8 @@ import numpy as np
 import scipy.ndimage as ndi
 import scipy.sparse as sp
 
-from precompute import winding
+from precompute import memory, winding
+from precompute.checks import check_cage_3d, check_count, check_extent, check_points, check_polygon
 from precompute.correction import correct_dense
 from precompute.cutgrid import MARGIN, Grid, classify, find_cuts, neighbours
 from precompute.errors import InputError
@@ -172,7 +173,7 @@ class _Interpolation:
     outside the cage, outside corners take the value of their nearest valid node.
     """
 
-    def __init__(self, grid, cuts, system, points, Q, faces, m):
+    def __init__(self, grid, cuts, system, points, Q, Q_world, faces, m):
         dim = grid.dim
         gp = grid.to_grid(points)
         cell = np.clip(np.floor(gp), 0, np.array(grid.shape) - 2).astype(np.int64)
@@ -188,7 +189,9 @@ class _Interpolation:
         idx = np.nonzero(check)[0]
         if idx.size:
             if dim == 3:
-                w = winding.winding_number_3d(gp[idx], Q, faces)
+                # in the file's coordinates, as ``bind.inside_mask``: a point on the cage
+                # then classifies exactly as the quality report counts it
+                w = winding.winding_number_3d(points[idx], Q_world, faces)
             else:
                 w = winding.winding_number_2d(gp[idx], Q)
             self.outside[idx] = w <= 0.5
@@ -341,7 +344,7 @@ def harmonic_grid_shape(cage_vertices, grid=DEFAULT_GRID):
     tuple of int
     """
     V = np.asarray(cage_vertices, dtype=np.float64)
-    return Grid(V.min(axis=0), V.max(axis=0), _check_grid(grid)).shape
+    return Grid(V.min(axis=0), V.max(axis=0), check_count(grid, "grid", 4, "cells")).shape
 
 
 def harmonic_memory_estimate(grid_shape, M, n_points=0, columns=None):
@@ -362,25 +365,11 @@ def harmonic_memory_estimate(grid_shape, M, n_points=0, columns=None):
     -------
     int
     """
-    nodes = int(np.prod(grid_shape))
+    nodes = math.prod(int(s) for s in grid_shape)
     if columns is None:
         columns = min(M, MAX_BLOCK * numba.get_num_threads())
     return int(BASE_BYTES + NODE_BYTES * nodes + COLUMN_BYTES * nodes * columns
                + 8 * n_points * M + POINT_BYTES * n_points)
-
-
-def available_memory():
-    """Bytes this process may use: physical memory, or a smaller cgroup limit."""
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
-        try:
-            with open(path) as fh:
-                text = fh.read().strip()
-        except OSError:
-            continue
-        if text.isdigit():
-            total = min(total, int(text))
-    return total
 
 
 def _plan_columns(shape, m, n_points, limit, threads):
@@ -412,11 +401,11 @@ def _refuse(grid_cells, grid, m, n_points, limit, lo, hi):
         if harmonic_memory_estimate(Grid(lo, hi, fits).shape, m, n_points,
                                     min(m, MIN_COLUMNS)) <= limit:
             break
-    gib = 2.0 ** 30
     return InputError(
-        f"--grid {grid_cells}: a harmonic solve on a {'x'.join(map(str, grid.shape))} grid "
-        f"with {m} cage vertices and {n_points} points needs about {need / gib:.1f} GiB but "
-        f"{limit / gib:.1f} GiB is available; use --grid {fits} or less")
+        f"a harmonic solve on a {'x'.join(map(str, grid.shape))} grid with {m} cage vertices "
+        f"and {n_points} points needs about {memory.size_text(need)} but "
+        f"{memory.size_text(limit)} is available; use a grid of {fits} cells or less",
+        param="grid", value=grid_cells)
 
 
 # --------------------------------------------------------------------------------- solve
@@ -443,7 +432,7 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit, o
     n_pts = points.shape[0]
     lo, hi = Q_world.min(axis=0), Q_world.max(axis=0)
     grid = Grid(lo, hi, grid_cells)
-    limit = available_memory() if memory_limit is None else int(memory_limit)
+    limit = memory.available_memory() if memory_limit is None else int(memory_limit)
     plan = _plan_columns(grid.shape, m, n_pts, limit, numba.get_num_threads())
     if plan is None:
         raise _refuse(grid_cells, grid, m, n_pts, limit, lo, hi)
@@ -461,7 +450,7 @@ def _harmonic(points, Q_world, faces, grid_cells, progress, tol, memory_limit, o
     del inside
     timings["assemble_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    interp = _Interpolation(grid, cuts, system, points, Q, faces, m)
+    interp = _Interpolation(grid, cuts, system, points, Q, Q_world, faces, m)
     del cuts
     timings["interpolation_setup_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -581,27 +570,6 @@ def _outside_extension(points, cage_vertices, faces):
     return mvc.mvc_3d(points, cage_vertices, faces)
 
 
-def _check_grid(grid):
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 4:
-        raise InputError(f"--grid {grid}: the harmonic solve grid needs at least 4 cells")
-    return int(grid)
-
-
-def _check_array(x, name, dim):
-    a = np.ascontiguousarray(x, dtype=np.float64)
-    if a.ndim != 2 or a.shape[1] != dim:
-        raise ValueError(f"{name} must have shape (n, {dim}), got {a.shape}")
-    if not np.isfinite(a).all():
-        raise InputError(f"{name}: contains NaN or infinite coordinates")
-    return a
-
-
-def _check_extent(V):
-    extent = V.max(axis=0) - V.min(axis=0)
-    if not (extent > 1e-12 * max(float(extent.max()), 1e-300)).all():
-        raise InputError("the cage is flat (zero extent along an axis); it must enclose a volume")
-
-
 def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progress=None,
                 tol=DEFAULT_TOL, memory_limit=None, outside=None):
     """Harmonic coordinates of points with respect to a closed triangle cage.
@@ -632,15 +600,10 @@ def harmonic_3d(points, cage_vertices, cage_faces, *, grid=DEFAULT_GRID, progres
     info : dict, JSON-serialisable: grid shape, cell size, solver, iterations, residual,
         timings per stage, points outside the cage, memory estimate and more.
     """
-    grid = _check_grid(grid)
-    P = _check_array(points, "points", 3)
-    V = _check_array(cage_vertices, "cage_vertices", 3)
-    F = np.ascontiguousarray(cage_faces, dtype=np.int64)
-    if F.ndim != 2 or F.shape[1] != 3 or F.size == 0:
-        raise ValueError(f"cage_faces must have shape (K, 3), got {F.shape}")
-    if F.min() < 0 or F.max() >= V.shape[0]:
-        raise InputError("cage_faces: a face refers to a vertex the cage does not have")
-    _check_extent(V)
+    grid = check_count(grid, "grid", 4, "cells")
+    P = check_points(points, 3)
+    V, F = check_cage_3d(cage_vertices, cage_faces)
+    check_extent(V)
     return _harmonic(P, V, F, grid, progress, float(tol), memory_limit, outside)
 
 
@@ -659,10 +622,8 @@ def harmonic_2d(points, polygon, *, grid=DEFAULT_GRID_2D, progress=None, tol=DEF
     W : (N, M) float64, columns in the polygon's file order
     info : dict
     """
-    grid = _check_grid(grid)
-    P = _check_array(points, "points", 2)
-    Q = _check_array(polygon, "polygon", 2)
-    if Q.shape[0] < 3:
-        raise InputError(f"the polygon has {Q.shape[0]} vertices; it needs at least 3")
-    _check_extent(Q)
+    grid = check_count(grid, "grid", 4, "cells")
+    P = check_points(points, 2)
+    Q = check_polygon(polygon)
+    check_extent(Q)
     return _harmonic(P, Q, None, grid, progress, float(tol), memory_limit)

@@ -208,6 +208,7 @@ def converging(values):
     return diffs
 
 
+@pytest.mark.slow
 def test_convergence_l_shape_2d():
     points = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [0.9, 0.9], [0.25, 1.75],
                        [1.2, 0.8]])
@@ -215,6 +216,7 @@ def test_convergence_l_shape_2d():
     converging([harmonic_2d(points, P, grid=g)[0] for g in (32, 64, 128, 256)])
 
 
+@pytest.mark.slow
 def test_convergence_l_box_3d():
     V, F = l_box()
     points = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.3], [0.5, 1.5, 0.7], [0.8, 0.8, 0.5]])
@@ -252,6 +254,7 @@ def test_locality_u_shape_3d():
 # -------------------------------------------------------------------------- real pairs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PAIR_NAMES)
 def test_real_pairs_quality(name):
     V, _, CV, CF = load_pair(name)
@@ -269,14 +272,14 @@ def test_real_pairs_quality(name):
 
 def test_too_large_grid_is_refused_with_the_number():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match=r"--grid 4000: .* GiB .*--grid \d+") as err:
+    with pytest.raises(InputError, match=r"grid=4000: .* GiB .*grid of \d+ cells") as err:
         harmonic_3d(P, V, F, grid=4000)
     message = str(err.value)
     shape = tuple(int(n) for n in re.search(r"(\d+)x(\d+)x(\d+) grid", message).groups())
     need, have = (float(x) for x in re.findall(r"([\d.]+) GiB", message))
     estimate = harmonic_memory_estimate(shape, V.shape[0], P.shape[0], columns=MIN_COLUMNS)
     assert need > have and f"{estimate / 2**30:.1f}" == f"{need:.1f}"
-    with pytest.raises(InputError, match="GiB"):
+    with pytest.raises(InputError, match=r"needs about 4\d\d MiB but 50 MiB is available"):
         harmonic_3d(P, V, F, grid=64, memory_limit=50 * 2**20)
 
 
@@ -291,5 +294,21 @@ def test_memory_estimate_grows_with_grid_and_vertices():
 
 def test_bad_grid_is_an_input_error():
     P, V, F = sphere_setup()
-    with pytest.raises(InputError, match="--grid"):
+    with pytest.raises(InputError, match="grid=2: use at least 4 cells"):
         harmonic_3d(P, V, F, grid=2)
+
+
+def test_the_solve_classifies_points_as_the_winding_number_does():
+    """The solve's inside/outside of the points (cut edges, the winding number only in cut
+    cells) is what ``inside_mask`` gives, on the cage too."""
+    from precompute.winding import winding_number_3d
+
+    sphere = trimesh.creation.icosphere(2)
+    rng = np.random.default_rng(5)
+    V = sphere.vertices * rng.uniform(0.6, 1.2, len(sphere.vertices))[:, None]
+    F = np.asarray(sphere.faces)
+    points = np.vstack([rng.uniform(-1.3, 1.3, (1500, 3)), V, V[F].mean(axis=1)])
+    outside = np.empty(len(points), bool)
+    harmonic_3d(points, V, F, grid=16, outside=outside)
+    np.testing.assert_array_equal(outside, np.abs(winding_number_3d(points, V, F)) <= 0.5)
+    assert 0 < outside.sum() < len(points)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import IMAGES_DIR, ROOT, data_file
+from conftest import IMAGE_NAMES, ROOT, image_file
 from imagecompare import assert_images_match
 from precompute import deform as cpu
 from precompute import grid2d, io
@@ -15,7 +15,7 @@ from precompute.warp import grid_layout, warp_image
 from precompute.winding import winding_number_2d
 from viewer.cli import main
 from viewer.deformer import Deformer
-from viewer.image2d import ImageWarp, check_image_matches, inside_polygon, sort_triangles
+from viewer.image2d import ImageWarp, check_image_matches, sort_triangles
 
 DEMO = ROOT / "assets" / "demo"
 METHODS = ["mvc", "harmonic", "green"]
@@ -29,13 +29,13 @@ EDGE_PX = 1.0  # pixels this close to the polygon may go either way
 
 @lru_cache(maxsize=None)
 def scene(name):
-    """(image, rest polygon, bent polygon); the shared images downscaled 4x to stay quick."""
+    """(image, rest polygon, bent polygon); the test images downscaled 4x to stay quick."""
     if name == "demo":  # its polygon lies inside the image: the warp ends inside it
         return (io.load_image(DEMO / "checker.png"), io.load_polygon(DEMO / "polygon.txt"),
                 io.load_polygon(DEMO / "polygon_bent.txt"))
-    with Image.open(data_file(IMAGES_DIR / f"{name}.png")) as picture:
+    with Image.open(image_file(f"{name}.png")) as picture:
         image = np.asarray(picture.convert("RGBA").reduce(4))
-    rest = io.load_polygon(data_file(IMAGES_DIR / f"{name}_polygon.txt")) / 4
+    rest = io.load_polygon(image_file(f"{name}_polygon.txt")) / 4
     bent = rest.copy()
     if name == "checkerboard":
         bent[5, 0] -= 0.15 * (rest[4, 1] - rest[6, 1])  # the right side's midpoint, in
@@ -87,8 +87,7 @@ def bend_with_fold(rest):
 # ----------------------------------------------------------------------------- rest pose
 
 
-REST_CASES = [pytest.param(m, n, id=f"{m}-{n}") for m in METHODS
-              for n in ("checkerboard", "earth")]
+REST_CASES = [pytest.param(m, n, id=f"{m}-{n}") for m in METHODS for n in IMAGE_NAMES]
 REST_CASES += [pytest.param(m, "demo", id=f"{m}-demo") for m in METHODS]
 
 
@@ -165,9 +164,9 @@ def test_grid_positions_match_the_cpu(gl_ctx, method, form, path):
     assert error <= POSITION_TOL, f"max |GPU - CPU| = {error:.2e} of the polygon's diagonal"
 
 
-BENT = [pytest.param(m, n, None, id=f"{m}-{n}") for m in METHODS for n in ("demo", "earth")]
-BENT += [pytest.param("green", "earth", SPARSE_K, id="green-earth-sparse"),
-         pytest.param("mvc", "earth", "fold", id="mvc-earth-folded")]
+BENT = [pytest.param(m, n, None, id=f"{m}-{n}") for m in METHODS for n in ("demo", "terrain")]
+BENT += [pytest.param("green", "terrain", SPARSE_K, id="green-terrain-sparse"),
+         pytest.param("mvc", "terrain", "fold", id="mvc-terrain-folded")]
 
 
 @pytest.mark.gl
@@ -201,10 +200,15 @@ def test_background_and_size(gl_ctx):
     covered = plain[..., 3] > 0
     np.testing.assert_array_equal(filled[covered], plain[covered])
     assert (filled[~covered] == [9, 8, 7, 6]).all() and (~covered).sum() > 1000
-    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128))
+    wide = gpu_warp(gl_ctx, w, bent, image, size=(384, 128), background=(9, 8, 7, 6))
     assert wide.shape == (128, 384, 4)
-    # the frame is stretched onto the output: the same fraction of it is covered
-    assert abs((wide[..., 3] > 0).mean() - covered.mean()) < 0.01
+    # another aspect ratio letterboxes: the square frame scaled to 128 x 128, centred, and
+    # the bands beside it the background (the demo's warp stays inside its frame)
+    small = gpu_warp(gl_ctx, w, bent, image, size=(128, 128), background=(9, 8, 7, 6))
+    assert_images_match(wide[:, 128:256], small, name="letterboxed")
+    assert (wide[:, :128] == [9, 8, 7, 6]).all() and (wide[:, 256:] == [9, 8, 7, 6]).all()
+    tall = gpu_warp(gl_ctx, w, bent, image, size=(128, 384), background=(9, 8, 7, 6))
+    assert_images_match(tall[128:256], small, name="letterboxed-tall")
 
 
 @pytest.mark.gl
@@ -216,14 +220,6 @@ def test_3d_weights_are_refused(gl_ctx):
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def test_crossing_test_agrees_with_the_winding_number():
-    _, rest, bent = scene("demo")
-    points = np.random.default_rng(2).uniform(-20.0, 280.0, (5000, 2))
-    for polygon in (rest, bent, bent[::-1]):
-        inside, far = inside_and_far(points, polygon, 1e-6)
-        np.testing.assert_array_equal(inside_polygon(points, polygon)[far], inside[far])
 
 
 def test_triangles_are_sorted_by_where_they_lie():
@@ -293,6 +289,31 @@ def test_render_command_writes_the_class_render(gl_ctx, cli_files, tmp_path, cap
     white = io.load_image(out2)
     assert white.shape == (64, 128, 4) and (white[..., 3] == 255).all()
     assert (white[0, 0] == 255).all()  # a corner outside the warp
+
+
+@pytest.mark.gl
+def test_render_command_animates_keyframes(gl_ctx, cli_files, tmp_path, capsys):
+    """``--poses``: the warp of every frame; the MP4's last frame is the PNG of the last
+    keyframe (on white: MP4 frames are opaque)."""
+    from test_video import read_mp4
+    from viewer.anim import PoseSequence
+
+    w = io.load_weights(cli_files / "w.npz")
+    bent = io.load_polygon(cli_files / "bent.txt")
+    PoseSequence([w.cage_vertices, bent]).save(tmp_path / "poses.json")
+    base = ["render", str(DEMO / "checker.png"), str(cli_files / "w.npz"), "--background",
+            "255,255,255", "--quiet"]
+    assert main(base + ["--poses", str(tmp_path / "poses.json"), "--fps", "4", "-o",
+                        str(tmp_path / "anim.mp4")]) == 0
+    movie, fps = read_mp4(tmp_path / "anim.mp4")
+    assert movie.shape == (5, 256, 256, 3) and fps == 4.0
+    assert main(base + ["--cage", str(cli_files / "bent.txt"), "-o",
+                        str(tmp_path / "bent.png")]) == 0
+    png = io.load_image(tmp_path / "bent.png")[..., :3].astype(int)
+    # H.264 rings along the checker's sharp edges; the last frame is still the bent warp,
+    # far closer to it than the first frame (the rest pose) is
+    last, first = (np.abs(movie[k].astype(int) - png).mean() for k in (-1, 0))
+    assert last < 6.0 and first > 3 * last
 
 
 @pytest.mark.gl

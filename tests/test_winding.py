@@ -1,10 +1,10 @@
 """Generalized winding numbers: 1 inside, 0 outside, for the shared cages and polygons."""
 import numpy as np
 import pytest
-from conftest import IMAGES_DIR, PAIR_NAMES, ProgressCounter, data_file, load_pair
+from conftest import IMAGE_NAMES, PAIR_NAMES, ProgressCounter, image_file, load_pair
 from precompute import io
 
-from precompute.winding import polygon_orientation, winding_number_2d, winding_number_3d
+from precompute.winding import winding_number_2d, winding_number_3d
 
 TOL = 1e-9
 
@@ -33,10 +33,11 @@ def test_winding_3d_chunks_and_progress():
 
 
 def load_polygon(name):
-    return io.load_polygon(data_file(IMAGES_DIR / name))
+    return io.load_polygon(image_file(name))
 
 
-@pytest.mark.parametrize("name", ["checkerboard_tight_polygon.txt", "earth_polygon.txt"])
+@pytest.mark.parametrize("name", ["checkerboard_tight_polygon.txt",
+                                  *(f"{n}_polygon.txt" for n in IMAGE_NAMES)])
 @pytest.mark.parametrize("reverse", [False, True])
 def test_winding_2d_both_orientations(name, reverse):
     P = load_polygon(name)
@@ -57,7 +58,6 @@ def test_winding_2d_non_convex_and_orientation():
     expected = np.array([1.0, 0.0, 1.0, 1.0])
     for P in (U, U[::-1].copy()):
         np.testing.assert_allclose(winding_number_2d(X, P), expected, atol=TOL)
-    assert polygon_orientation(U) == 1.0 and polygon_orientation(U[::-1]) == -1.0
     # On the boundary: the inside limit, for both orientations.
     on_edge = np.array([[1.5, 0.0], [2.0, 2.0]])
     for P in (U, U[::-1].copy()):

@@ -46,7 +46,7 @@ class Options:
 
     Attributes
     ----------
-    out_dir : Path or None; where files are written (default: the model's folder)
+    out_dir : Path or None; where files are written (default: the current folder)
     pose_file : Path or None; the cage L loads (default: the cage Ctrl+S writes)
     poses : Path or None; the keyframe file loaded at start and written by Ctrl+K
         (default: ``<out_dir>/<model>_poses.npz``)
@@ -55,6 +55,8 @@ class Options:
     samples : int, multisampling of the view (as ``render --samples``)
     path : "auto", "shader" or "cpu", the deformer's path
     memory_limit : int, bytes of GPU memory per deformer
+    up : "auto", "x", "y" or "z", the up axis of the automatic camera (``--up``)
+    frame : "rest", "deformed" or "both", what the automatic camera frames (``--frame``)
     panel : bool, whether the panel shows at start (F2 toggles it)
     """
 
@@ -66,6 +68,8 @@ class Options:
     samples: int = SAMPLES
     path: str = "auto"
     memory_limit: int = MEMORY_LIMIT
+    up: str = "auto"
+    frame: str = "deformed"
     panel: bool = True
 
 
@@ -371,7 +375,7 @@ class App(context.GPUObjects):
             return
         if len(self.sequence) < 2:
             raise InputError("playback needs at least two keyframes: K adds the current pose, "
-                             "--poses FILE loads a sequence")
+                             "and a keyframe file loads a sequence")
         self.editor.cancel()
         self.playback.play(self.clock())
         self.say(f"playing {len(self.sequence)} keyframes, {self.sequence.duration:.1f} s "

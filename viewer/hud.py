@@ -53,6 +53,9 @@ class Hud(Overlay):
 
     def draw(self, app, size):
         view = app.editor.view
+        shown = app.panel.window_rect if view.panel else None  # as drawn the frame before
+        self.begin(() if shown is None else [(shown[0], shown[1], shown[2] - shown[0],
+                                              shown[3] - shown[1])])
         if view.overlay:
             self.panel("status", status_lines(app), size)
         if view.help and not view.panel:  # with the panel, the help is its Keys section
@@ -61,6 +64,9 @@ class Hud(Overlay):
         if messages:
             self.panel("messages", [t for t, _ in messages], size, corner="bottom-left",
                        colors=[ERROR_COLOR if error else MESSAGE_COLOR for _, error in messages])
+        legend = app.stage.legend(app.editor.method)
+        if legend is not None:
+            self.legend(*legend, size)
         drag = app.pointer.drag
         if drag is not None and drag["kind"] == "box":
             self.rectangle(drag["start"], app.pointer.cursor, size, width=max(1.0, self.scale))

@@ -18,7 +18,9 @@ input and with ``precompute.warp.warp_image``.
 """
 import numpy as np
 
+from precompute.checks import BOUNDARY_BOX
 from precompute.errors import InputError
+from precompute.geometry2d import boxes_meet_edges, inside_polygon
 from precompute.warp import grid_layout
 
 from . import context, shaders, textures
@@ -55,28 +57,6 @@ def check_image_matches(w, image_size, weights_name, image_name):
                      "at another resolution), or recompute the weights for this one")
 
 
-def inside_polygon(points, polygon):
-    """The crossing-number test of ``image2d.frag`` and the CPU warp, in float64.
-
-    Parameters
-    ----------
-    points : (P, 2) float64
-    polygon : (M, 2) float64
-
-    Returns
-    -------
-    (P,) bool
-    """
-    px, py = points[:, 0], points[:, 1]
-    inside = np.zeros(len(points), dtype=bool)
-    for a, b in zip(polygon, np.roll(polygon, 1, axis=0)):
-        straddles = (a[1] > py) != (b[1] > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            crossing = a[0] + (py - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-        inside ^= straddles & (px < crossing)
-    return inside
-
-
 def sort_triangles(rest_points, triangles, polygon, rest_size):
     """Where each rest triangle lies against the rest polygon (the CPU warp's rule).
 
@@ -95,17 +75,13 @@ def sort_triangles(rest_points, triangles, polygon, rest_size):
     drawn : (T,) bool, not wholly outside
     boundary : (T,) bool, meets the polygon's boundary
     """
-    eps = 1e-9 * (rest_size[0] + rest_size[1])
-    ends = np.roll(polygon, -1, axis=0)
-    edge_lo, edge_hi = np.minimum(polygon, ends), np.maximum(polygon, ends)
+    eps = BOUNDARY_BOX * (rest_size[0] + rest_size[1])
     drawn = np.empty(len(triangles), dtype=bool)
     boundary = np.empty(len(triangles), dtype=bool)
     for start in range(0, len(triangles), TRIANGLE_CHUNK):
         corners = rest_points[triangles[start:start + TRIANGLE_CHUNK]]  # (t, 3, 2)
         lo, hi = corners.min(axis=1) - eps, corners.max(axis=1) + eps
-        meets = np.zeros(len(corners), dtype=bool)
-        for e_lo, e_hi in zip(edge_lo, edge_hi):
-            meets |= ((e_hi >= lo) & (e_lo <= hi)).all(axis=1)
+        meets = boxes_meet_edges(lo, hi, polygon)
         centroid = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
         chunk = slice(start, start + len(corners))
         boundary[chunk] = meets
@@ -120,6 +96,27 @@ def _as_rgba(image):
     if image.shape[2] == 3:
         image = np.dstack([image, np.full(image.shape[:2], 255, np.uint8)])
     return np.ascontiguousarray(image)
+
+
+def letterbox(size, frame_size):
+    """(scale, offset) that fit a frame into ``size`` keeping its aspect ratio, centred.
+
+    Parameters
+    ----------
+    size : (width, height) of the output in pixels
+    frame_size : (width, height) of the frame
+
+    Returns
+    -------
+    scale : (s, s) output pixels per frame pixel, or None where the ratios agree (the
+        frame stretched onto ``size``, exactly)
+    offset : (ox, oy) output pixels (y down) of the frame's origin
+    """
+    sx, sy = size[0] / frame_size[0], size[1] / frame_size[1]
+    if abs(sx - sy) <= 1e-9 * max(sx, sy):
+        return None, (0.0, 0.0)
+    s = min(sx, sy)
+    return (s, s), ((size[0] - s * frame_size[0]) / 2.0, (size[1] - s * frame_size[1]) / 2.0)
 
 
 class ImageWarp(context.GPUObjects):
@@ -238,6 +235,9 @@ class ImageWarp(context.GPUObjects):
         background : 4 ints 0..255, RGBA of pixels the warp does not reach (default
             transparent black)
 
+        A ``size`` of another aspect ratio than the image's frame letterboxes: the frame is
+        scaled uniformly to fit and centred, the bands beside it filled as the background.
+
         Returns
         -------
         (H, W, 4) uint8, top row first
@@ -247,4 +247,6 @@ class ImageWarp(context.GPUObjects):
         if fill.shape != (4,) or not ((fill >= 0) & (fill <= 255)).all():
             raise ValueError(f"background must be 4 values 0..255, got {background!r}")
         with RenderTarget(self.ctx, size, depth=None) as target:
-            return target.render(lambda: self.draw(target.size), clear=tuple(fill / 255.0))
+            return target.render(
+                lambda: self.draw(target.size, *letterbox(target.size, self.rest_size)),
+                clear=tuple(fill / 255.0))
