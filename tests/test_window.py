@@ -468,7 +468,7 @@ def test_samples_the_driver_refuses_are_a_clear_error(gl_ctx, bar_files):
     from viewer.window import HeadlessWindow
 
     scene = load_scene(bar_files["model"], bar_files["weights"][:1])
-    with pytest.raises(InputError, match=r"--samples 3: give 0 \(none\)"):
+    with pytest.raises(InputError, match=r"samples=3: give 0 \(none\)"):
         HeadlessWindow(scene, gl_ctx, size=SIZE, options=Options(samples=3))
 
 
