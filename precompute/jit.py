@@ -24,6 +24,7 @@ import json
 import os
 import platform
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,7 @@ __all__ = ["Kernel", "allow_aot", "aot_file", "has_aot", "kernels", "max_threads
 
 MODULE_NAME = "cagedeform_kernels"  # the ahead-of-time module's name (its init function)
 _KERNELS = []  # every Kernel declared, in order
+_LOADING = threading.RLock()  # threads of one solve may run their first kernels together
 _state = {"numba": None, "patched": 0, "serial": False, "allowed": True, "threads": None,
           "aot": None}
 
@@ -99,6 +101,11 @@ def njit(func=None, *, aot=False, **options):
 def _load_numba():
     """Import numba, make a dispatcher of every kernel declared so far and point the globals
     of their modules at the dispatchers (and at ``numba.prange``)."""
+    with _LOADING:
+        _make_dispatchers()
+
+
+def _make_dispatchers():
     numba = _state["numba"]
     if numba is None:
         import numba
@@ -119,7 +126,7 @@ def _load_numba():
         names = vars(sys.modules[module])
         for name, value in list(names.items()):
             if isinstance(value, Kernel):
-                names[name] = value.dispatcher
+                names[name] = value._dispatcher
             elif value is prange:
                 names[name] = numba.prange
 

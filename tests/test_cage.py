@@ -7,8 +7,8 @@ from scipy.optimize import linprog
 
 from conftest import PAIR_NAMES, load_pair, pair_paths
 from precompute import io
-from precompute.cage import (cage_problems, check_cage, closest_faces, self_intersections,
-                             signed_volume, vertex_normals)
+from precompute.cage import (cage_problems, check_cage, closest_faces, connected_components,
+                             self_intersections, signed_volume, vertex_normals)
 from precompute.cagegen import box_cage
 from precompute.cli import main
 
@@ -258,3 +258,51 @@ def test_weights_still_refuses_an_open_cage_when_forced(tmp_path, capsys):
 def test_signed_volume_of_a_generated_box():
     v, f = box_cage([0, 0, 0], [1, 2, 3], (2, 3, 1))
     assert signed_volume(v, f) == pytest.approx(6.0, rel=1e-12)
+
+
+def test_connected_pieces_match_a_graph_library():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as label
+
+    rng = np.random.default_rng(11)
+    for trial in range(200):
+        n = int(rng.integers(3, 300))
+        faces = rng.integers(0, n, size=(int(rng.integers(1, 200)), 3))
+        if trial % 2:  # long chains of faces in a shuffled vertex order
+            order = rng.permutation(n)
+            faces = np.column_stack([order[:-2], order[1:-1], order[2:]])[:len(faces)]
+        rows = np.repeat(faces[:, 0], 3)
+        graph = coo_matrix((np.ones(rows.size), (rows, faces.reshape(-1))), shape=(n, n))
+        labels = label(graph, directed=False)[1]
+        assert connected_components(n, faces) == len(np.unique(labels[faces[:, 0]]))
+    assert connected_components(5, np.zeros((0, 3), np.int64)) == 0
+
+
+def test_the_hierarchy_finds_every_intersecting_pair():
+    """Against every pair of faces tested directly (in the same order: the face with the
+    lower box first), on icosphere cages with vertices pushed through the other side."""
+    import trimesh
+
+    from precompute import cage
+
+    sphere = trimesh.creation.icosphere(1)
+    V0, F = np.array(sphere.vertices), np.array(sphere.faces, dtype=np.int64)
+    rng = np.random.default_rng(5)
+    found = 0
+    for _ in range(20):
+        V = V0.copy()
+        moved = rng.choice(len(V), size=3, replace=False)
+        V[moved] *= rng.uniform(-1.5, 0.5, (3, 1))
+        lo = V[F].min(axis=1)
+        rank = np.argsort(np.argsort(lo[:, 0], kind="stable"), kind="stable")
+        usable = cage.nondegenerate_faces(V, F)
+        expect = []
+        for i in np.flatnonzero(usable):
+            for j in np.flatnonzero(usable[i + 1:]) + i + 1:
+                a, b = (i, j) if rank[i] < rank[j] else (j, i)
+                if cage._pair_intersects(V, F, a, b):
+                    expect.append((i, j))
+        np.testing.assert_array_equal(self_intersections(V, F),
+                                      np.array(expect, np.int64).reshape(-1, 2))
+        found += len(expect)
+    assert found > 0
