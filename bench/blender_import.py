@@ -296,8 +296,9 @@ def render_plane(glb):
     """The 2D image plane, textured, posed."""
     scene, _ = import_glb(glb)
     camera = _setup_render(scene, PANEL[1], PANEL[1])
-    # the plane's material is unlit (an emission of the texture) and Workbench draws its
-    # texture black in this headless run, so this panel is path traced, on the CPU
+    # the importer makes the unlit material an emission of the texture, which Workbench
+    # draws black here (a plain image-textured material it draws), so this panel is path
+    # traced, on the CPU
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     scene.cycles.samples = 16
