@@ -251,11 +251,11 @@ def sparse_warnings(q):
     if d and d["error_rel"]["max"] > DEFORMATION_WARN:
         out.append(f"sparse K={c['k']} deforms points up to {d['error_rel']['max']:.1%} of the "
                    f"cage size away from the dense weights (over {DEFORMATION_WARN:.0%}); "
-                   f"use a larger --sparse K, such as {min(4 * c['k'], 64)}")
+                   f"keep more weights per point, such as K={min(4 * c['k'], 64)}")
     if c and c["failed_inside"]:
         out.append(f"{c['failed_inside']} points inside the cage have no exact "
                    f"{c['k']}-vertex weights{' that are non-negative' if c['positive'] else ''};"
-                   " their rest position is off (use a larger --sparse K)")
+                   " their rest position is off (keep more weights per point: a larger K)")
     return out
 
 

@@ -102,7 +102,7 @@ def test_weights_warns_when_k_is_too_small(tmp_path, capsys):
     assert main(["weights", str(DEMO / "model.obj"), str(DEMO / "cage.obj"), "-m", "mvc",
                  "-o", str(out), "--sparse", "2", "--quiet"]) == 0
     err = capsys.readouterr().err
-    assert "use a larger --sparse K" in err and "no exact 2-vertex weights" in err
+    assert "a larger K" in err and "no exact 2-vertex weights" in err
     q = io.load_weights(out).meta["quality"]
     assert q["correction"]["failed_inside"] > 0
     assert main(["weights", str(DEMO / "model.obj"), str(DEMO / "cage.obj"), "-m", "mvc",
