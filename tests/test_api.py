@@ -25,6 +25,7 @@ def _readme_example():
     return blocks[0]
 
 
+@pytest.mark.slow
 def test_readme_example_runs(gl_ctx, tmp_path):
     code = _readme_example()
     assert 9 <= len([ln for ln in code.splitlines() if ln.strip()]) <= 12
@@ -97,6 +98,7 @@ def test_coordinates_from_arrays_match_a_bound_cage():
 NO_GL = "import sys\nfor name in ('moderngl', 'glfw', 'glcontext'):\n    sys.modules[name] = None\n"
 
 
+@pytest.mark.slow
 def test_the_core_works_without_the_gl_extra(tmp_path):
     """With moderngl and glfw absent: binding, deforming, exporting (with the window's
     keyframes) work; cage-viewer says which extra to install; rendering raises."""

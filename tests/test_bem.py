@@ -90,6 +90,7 @@ def test_refined_cage_keeps_the_surface_and_the_hat_functions():
 # ------------------------------------------------------- independent computations
 
 
+@pytest.mark.slow
 def test_agrees_with_a_fine_grid():
     P, V, F = sphere_setup()
     P = P[::20] * 1.05  # inside the 1.3 icosphere cage, up to 0.15 from its faces

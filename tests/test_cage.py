@@ -42,6 +42,7 @@ def test_separate_triangles(other, expected):
     assert _meet(np.array(other), TRI) is expected
 
 
+@pytest.mark.slow
 def test_random_triangle_pairs_match_linear_programming():
     """Two triangles meet iff convex combinations of their corners coincide: an LP whose
     margin (the least barycentric weight) is positive when they cross, negative when they

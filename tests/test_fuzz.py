@@ -290,6 +290,7 @@ META_KEYS = ["cage_raw_to_welded", "image", "image_size", "grid_shape", "quality
              "parameters", "solver", "notes", "grid_cells"]
 
 
+@pytest.mark.slow
 @fuzz(120)
 @given(which=st.sampled_from(["mvc", "green", "2d"]),
        changes=st.dictionaries(st.sampled_from(META_KEYS), JSON, max_size=3),
@@ -331,6 +332,7 @@ KEYS = ["format", "version", "method", "dim", "points", "cage_vertices", "cage_f
         "vertex_weights", "vertex_index", "vertex_value", "face_weights", "model_faces", "meta"]
 
 
+@pytest.mark.slow
 @fuzz(120)
 @given(which=st.sampled_from(["mvc", "green", "sparse", "2d"]),
        changes=st.dictionaries(st.sampled_from(KEYS), st.one_of(st.none(), ARRAY), max_size=3))

@@ -123,6 +123,7 @@ def _skinned_at(g, cage):
     return g.skinned_positions("model")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("positive", [False, True])
 def test_eight_influences_under_group_moves_and_affine_motion(fifty_k, tmp_path, positive):
     path = tmp_path / "rig.glb"

@@ -147,6 +147,7 @@ def test_cpu_path_matches_shader_path(gl_ctx, form):
     assert np.abs(n0 - n1).max() <= NORMAL_TOL
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 def test_synthetic_large_dense_wraps_rows(gl_ctx):
     """N > 100,000 points, M > 1,000 cage vertices: 1,583 texture rows, points split across."""

@@ -1,5 +1,6 @@
 """Compiled kernel helpers: polynomial atan2 and log, lane loading, point-triangle distance."""
 import numpy as np
+import pytest
 from numba import njit
 
 from precompute.numerics import (
@@ -90,6 +91,7 @@ def _dist2_all(X, V):
     return out
 
 
+@pytest.mark.slow
 def test_triangle_dist2_against_sampling():
     rng = np.random.default_rng(4)
     V = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.3, 1.5, 0.2]])

@@ -90,6 +90,7 @@ def panel_type(win, text):
     win.frame()
 
 
+@pytest.mark.slow
 def test_buttons_and_check_boxes_run_their_actions(window, tmp_path):
     app = window.app
     view = app.editor.view

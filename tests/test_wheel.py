@@ -17,6 +17,9 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, missing
 
+# builds and installs a wheel, then compiles kernels afresh for it
+pytestmark = pytest.mark.slow
+
 
 def _run(cmd, cwd, timeout=300, env=None):
     out = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,

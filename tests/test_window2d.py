@@ -392,6 +392,7 @@ def test_image_scenes_refuse_weights_that_do_not_fit(image_files, tmp_path):
         load_scene(DEMO / "model.obj", weights)
 
 
+@pytest.mark.slow
 def test_view_command_line_on_an_image(image_files, tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["PYTHONPATH"] = str(ROOT)
