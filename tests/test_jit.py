@@ -77,6 +77,7 @@ print(np.array_equal(values, np.load(sys.argv[1])), 'numba' in sys.modules,
 """
 
 
+@pytest.mark.slow  # compiles one kernel twice: the JIT's and the serial build
 def test_the_ahead_of_time_build_gives_the_same_numbers_without_numba(tmp_path):
     """A fresh cache: the JIT compiles the winding-number kernel, the build compiles its
     serial entry; a new process in serial mode runs it without loading numba."""
