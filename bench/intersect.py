@@ -5,9 +5,9 @@ high x), both compiled, with the same pair predicate.
 
     python bench/intersect.py [--repeats R] [--json PATH]
 
-Cages (procedural): icospheres of 20,480 and 81,920 faces, and tubes along z (32 faces
-around, capped) of 64,000 and 128,000 faces, whose faces all share one x range, the sweep's
-worst case; each also with a fold (one vertex pushed through the opposite side), so that
+Cages (procedural): icospheres of 20,480 and 81,920 faces, and tubes along z (64 faces
+around each ring, capped) of 64,000 and 128,000 faces, whose faces all lie in one x range,
+the sweep's worst case; each also with a fold (one vertex pushed through the opposite side), so that
 both report the same intersecting pairs.
 """
 import argparse
@@ -24,11 +24,13 @@ sys.path.insert(0, str(ROOT))
 
 
 def tube(rings, around=32, length=40.0):
-    """A closed tube along z: ``rings`` rings of ``around`` vertices, capped by a fan."""
-    t = 2 * np.pi * np.arange(around) / around
+    """A closed tube along z: ``rings`` rings of ``around`` vertices, every other ring turned
+    by half a step (so that no two neighbouring faces are coplanar), capped by a fan."""
     z = np.linspace(0.0, length, rings)
     V = np.concatenate([np.column_stack([np.cos(t), np.sin(t), np.full(around, zk)])
-                        for zk in z] + [[[0, 0, 0], [0, 0, length]]])
+                        for r, zk in enumerate(z)
+                        for t in [2 * np.pi * (np.arange(around) + 0.5 * (r % 2)) / around]]
+                       + [[[0, 0, 0], [0, 0, length]]])
     faces = []
     for r in range(rings - 1):
         a, b = r * around, (r + 1) * around
@@ -50,8 +52,9 @@ def icosphere(subdivisions):
     return np.array(m.vertices), np.array(m.faces, dtype=np.int64)
 
 
-def sweep_pairs(V, F):
-    """The sort-and-sweep reference with the same predicate and pair order."""
+def make_sweep():
+    """The sort-and-sweep reference, compiled, with the same predicate and pair order:
+    ``sweep(V, F) -> (P, 2) int64`` as ``self_intersections`` returns them."""
     from numba import njit
 
     from precompute import cage
@@ -60,7 +63,7 @@ def sweep_pairs(V, F):
     predicate = cage._pair_intersects
 
     @njit(cache=False)
-    def sweep(V, F, usable, order, lo, hi):
+    def pairs_of(V, F, usable, order, lo, hi):
         pairs = []
         for a in range(len(order)):
             i = order[a]
@@ -77,12 +80,15 @@ def sweep_pairs(V, F):
                     pairs.append((min(i, j), max(i, j)))
         return pairs
 
-    tri = V[F]
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
-    order = np.argsort(lo[:, 0], kind="stable")
-    pairs = sweep(V, F, cage.nondegenerate_faces(V, F), order, lo, hi)
-    out = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-    return out[np.lexsort((out[:, 1], out[:, 0]))]
+    def sweep(V, F):
+        tri = V[F]
+        lo, hi = tri.min(axis=1), tri.max(axis=1)
+        order = np.argsort(lo[:, 0], kind="stable")
+        pairs = pairs_of(V, F, cage.nondegenerate_faces(V, F), order, lo, hi)
+        out = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        return out[np.lexsort((out[:, 1], out[:, 0]))]
+
+    return sweep
 
 
 def best(fn, repeats):
@@ -103,8 +109,8 @@ def main(argv=None):
 
     cases = {"icosphere 20,480": icosphere(5), "icosphere 81,920": icosphere(6),
              "tube 64,000": tube(1001), "tube 128,000": tube(2001)}
-    small = tube(3)
-    self_intersections(*small), sweep_pairs(*small)  # compile both
+    sweep_pairs = make_sweep()
+    sweep_pairs(*tube(3))  # compiled
     rows = {}
     print(f"load {os.getloadavg()[0]:.1f}\n\n| cage | faces | pairs | BVH s | sweep s | "
           f"sweep / BVH |\n|---|---|---|---|---|---|")
