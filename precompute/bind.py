@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from . import __version__
-from .correction import green_offset, top_k
+from .correction import green_offset, truncate
 from .deform import deform
 from .errors import InputError
 from .io import Cage, Weights
@@ -209,21 +209,6 @@ def _dense_chunks(method, points, cage, grid, progress, info, timings, harmonic_
         yield sl, vw, fw
 
 
-def _truncate(vw, cage_vertices, points, k, positive, offset):
-    """``top_k`` with a per-row ``positive`` (N,) bool: index, value, failed."""
-    n = len(vw)
-    k = min(k, vw.shape[1])
-    index, value = np.empty((n, k), np.int32), np.empty((n, k))
-    failed = np.zeros(n, bool)
-    for flag in (True, False):
-        rows = np.flatnonzero(positive == flag)
-        if rows.size:
-            index[rows], value[rows], failed[rows] = top_k(
-                vw[rows], cage_vertices, points[rows], k, positive=flag,
-                offset=None if offset is None else offset[rows])
-    return index, value, failed
-
-
 def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: np.ndarray,
                 grid: int | None = None, dtype=np.float32, progress=None,
                 timings: dict | None = None, harmonic_options: dict | None = None
@@ -241,7 +226,7 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
         (K' = min(k, M)) and, for Green, ``face_weights`` (N, F) ``dtype``
     info : dict, solver details
     quality : dict, the report: ``exact`` (dense float64), ``truncated`` (the K largest
-        weights renormalised, before correction), ``stored`` (as written), ``deformation``
+        weights, ``|w|`` or on non-negative rows ``w``, renormalised, before correction), ``stored`` (as written), ``deformation``
         (stored against dense under ``smooth_perturbation`` of the cage), ``correction``
     """
     timings = {} if timings is None else timings
@@ -267,8 +252,8 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
             face_weights[sl] = fw
             offset = green_offset(face_weights[sl], V, faces)
         positive = ins if method == "harmonic" else np.zeros(len(P), bool)
-        idx, val, failed = _truncate(vw, V, P, kk, positive, offset)
-        index[sl], value[sl] = idx, val
+        index[sl], value[sl], failed, cut_idx, cut_val = truncate(vw, V, P, kk, positive,
+                                                                  offset=offset)
         failed_in += int(failed[ins].sum())
         failed_out += int(failed[~ins].sum())
         timings["correction_s"] += time.perf_counter() - t0
@@ -278,7 +263,6 @@ def bind_sparse(method: str, points: np.ndarray, cage: Cage, k: int, *, inside: 
         fig = point_figures(exact)
         parts["exact"].append(summarise(fig, P, V, ins))
         parts["outside"].append(summarise(fig, P, V, ~ins))
-        cut_idx, cut_val = sparsify(vw, kk)
         cut = Weights(method, P, V, faces, vertex_index=cut_idx, vertex_value=cut_val,
                       face_weights=stored_fw)
         parts["truncated"].append(summarise(point_figures(cut), P, V, ins))

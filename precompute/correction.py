@@ -18,23 +18,26 @@ coordinates the face term ``sum psi_j n_j`` of the (dense) face weights, zero ot
 - Positive: a bounded least-squares problem over at most a few dozen variables, solved
   by an active-set method started from a feasible point (Lawson-Hanson non-negative
   least squares on the constraints). A non-negative solution exists exactly when ``p``
-  lies in the convex hull of the support's vertices; ``top_k`` therefore grows the
-  support beyond the largest weights until the hull contains ``p``.
+  lies in the convex hull of the support's vertices; ``top_k`` therefore replaces a
+  few of the largest weights by vertices whose hull contains ``p`` where theirs does not.
 
 Rows where no solution exists on the support (the support's vertices are affinely
 dependent and miss ``p``, fewer than d + 1 vertices, or, for positive rows, ``p`` outside
-the hull of every candidate) are reported in a boolean mask, never silently returned
+the hull of every cage vertex) are reported in a boolean mask, never silently returned
 as exact. What such a row holds is documented per function.
 
 All functions take and return arrays; the per-row work is one compiled kernel run in
-parallel over rows, with scratch of the support's size per block of rows.
+parallel over rows, with scratch of the cage's size per block of rows. ``top_k`` costs
+O(M) per row to select the largest weights and O(K) to correct them (a 4 x 4 solve, or
+an active set over K variables); the rows that need another support add a few O(M)
+steps of non-negative least squares.
 """
 import numpy as np
 from numba import njit, prange
 
 from .numerics import JIT, block_range, n_blocks
 
-__all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k"]
+__all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k", "truncate"]
 
 # A row counts as corrected when both identities hold to this, relative to the cage's
 # bounding-box diagonal (the sum of weights to this absolutely). Achieved residuals are
@@ -108,11 +111,25 @@ def _residual(A, b, x, free, r, c, k):
 
 
 @njit(**JIT)
+def _passive_residual(A, b, x, cols, n_pass, r, c):
+    """``r = b - A x`` where ``x`` is zero off the columns ``cols[:n_pass]``; returns its
+    largest magnitude."""
+    worst = 0.0
+    for i in range(c):
+        acc = b[i]
+        for a in range(n_pass):
+            acc -= A[i, cols[a]] * x[cols[a]]
+        r[i] = acc
+        worst = max(worst, abs(acc))
+    return worst
+
+
+@njit(**JIT)
 def _project(A, b, w, free, x, lam, ws, c, k):
     """``x``: the point of ``{A x = b, x_j = 0 off free}`` nearest to ``w``, with one step
     of refinement; ``lam`` (c,) its multipliers, ``x - w = A^T lam`` on ``free``.
     Returns the remaining constraint residual (max magnitude)."""
-    G, r, y, order, _, _ = ws
+    G, r, y, order = ws[0], ws[1], ws[2], ws[3]
     for j in range(k):
         x[j] = w[j] if free[j] else 0.0
     for i in range(c):
@@ -139,28 +156,48 @@ def _project(A, b, w, free, x, lam, ws, c, k):
 
 
 @njit(**JIT)
-def _nnls(A, b, x, passive, ws, c, k):
+def _nnls(A, b, x, passive, ws, c, k, score, warm):
     """Lawson-Hanson: ``x >= 0`` minimising ``||A x - b||`` over the first ``k`` columns.
 
-    The solution has at most d + 1 non-zeros (``passive``). Returns its residual.
+    The column that enters is, of those whose descent ``g_j`` is at least a tenth of the
+    steepest, the one with the largest ``g_j * score[j]`` (``score`` (k,)): the heavier
+    weights come first, and every step still makes progress (any column with
+    ``g_j > 0`` keeps the method exact and finite). ``warm``: start from the
+    ``x`` and ``passive`` given (at most d + 1 positive entries, zero elsewhere) instead
+    of from zero. The solution has at most d + 1 non-zeros (``passive``). Returns its
+    residual.
     """
-    G, r, z, order, cols, rp = ws
-    for j in range(k):
-        x[j] = 0.0
-        passive[j] = False
+    G, r, z, order, cols, rp, g = ws
     n_pass = 0
+    for j in range(k):
+        if not warm:
+            x[j] = 0.0
+            passive[j] = False
+        elif passive[j]:
+            cols[n_pass] = j
+            n_pass += 1
+    floor = 1e-15 * k
     for _ in range(4 * c + 10):
-        _residual(A, b, x, passive, r, c, k)
-        best = 1e-15 * k
+        _passive_residual(A, b, x, cols, n_pass, r, c)
+        # the descent of every column, one sweep per constraint (vectorised)
+        for j in range(k):
+            g[j] = A[0, j] * r[0]
+        for i in range(1, c):
+            ri = r[i]
+            for j in range(k):
+                g[j] += A[i, j] * ri
+        steepest = floor
+        for j in range(k):
+            if g[j] > steepest and not passive[j]:
+                steepest = g[j]
+        # of the columns that descend at least a tenth as steeply, the heaviest
+        least = max(floor, 0.1 * steepest)
+        best = 0.0
         pick = -1
         for j in range(k):
-            if not passive[j]:
-                g = 0.0
-                for i in range(c):
-                    g += A[i, j] * r[i]
-                if g > best:
-                    best = g
-                    pick = j
+            if g[j] >= least and not passive[j] and g[j] * score[j] > best:
+                best = g[j] * score[j]
+                pick = j
         if pick < 0 or n_pass >= c:
             break
         passive[pick] = True
@@ -205,7 +242,7 @@ def _nnls(A, b, x, passive, ws, c, k):
                     x[j] = 0.0
                     passive[j] = False
             n_pass = m
-    return _residual(A, b, x, passive, r, c, k)
+    return _passive_residual(A, b, x, cols, n_pass, r, c)
 
 
 @njit(**JIT)
@@ -240,8 +277,10 @@ def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
     if start:
         for j in range(k):
             x[j] = xs[j] if free[j] else 0.0
-    elif _nnls(A, b, x, free, ws, c, k) > tol:
-        return False
+    else:
+        _scores(w, xs, k)
+        if _nnls(A, b, x, free, ws, c, k, xs, False) > tol:
+            return False
     # x is feasible; walk towards w keeping x >= 0 and A x = b
     for _ in range(4 * k + 10):
         _project(A, b, w, free, xs, lam, ws, c, k)
@@ -282,144 +321,229 @@ def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
 @njit(**JIT)
 def _fill_columns(A, V, P, row, idx, scale, k, d):
     """Constraint columns ``(1, (v_i - p) / scale)`` of the support ``idx``."""
+    inv = 1.0 / scale
     for j in range(k):
         A[0, j] = 1.0
-        for a in range(d):
-            A[1 + a, j] = (V[idx[j], a] - P[row, a]) / scale
+    for a in range(d):  # one coordinate at a time, so that the loop vectorises
+        pa = P[row, a]
+        for j in range(k):
+            A[1 + a, j] = (V[idx[j], a] - pa) * inv
 
 
 @njit(**JIT)
-def _hull_support(A, b, x, free, ws, c, n_cols, ids, vals, k, cand, cval, row, idx, w, x0):
-    """Non-negative least squares over ``n_cols`` columns (vertex ``ids``, weight ``vals``);
-    the support becomes its vertices (those whose hull holds p, at most d + 1), then
-    the largest candidates. ``x0`` gets the least-squares weights on that support.
-    Returns the fit's residual."""
-    res = _nnls(A, b, x, free, ws, c, n_cols)
+def _fill_all(A, VT, P, row, scale, d):
+    """``_fill_columns`` of every vertex, from the cage transposed (``VT`` (d, M))."""
+    inv = 1.0 / scale
+    for j in range(VT.shape[1]):
+        A[0, j] = 1.0
+    for a in range(d):
+        pa = P[row, a]
+        for j in range(VT.shape[1]):
+            A[1 + a, j] = (VT[a, j] - pa) * inv
+
+
+@njit(**JIT)
+def _scores(vals, out, n):
+    """``out[:n]`` = |vals| plus a floor: how much a column's vertex is worth keeping."""
+    for j in range(n):
+        out[j] = abs(vals[j]) + 1e-12
+
+
+@njit(**JIT)
+def _hull_support(A, b, x, free, xs, ws, c, n_cols, vals, k, cand, cval, idx, w, x0, n_warm):
+    """Non-negative least squares over the columns of all ``n_cols`` vertices (weights
+    ``vals``), heavier weights first (``_nnls``), started from the fit ``x0[:n_warm]`` on
+    the vertices ``idx[:n_warm]``. The
+    support becomes the fit's vertices (those whose hull holds p, at most d + 1), then
+    the largest weights ``cand`` (``cval``) not among them; ``x0`` gets the fit's weights
+    on that support. Returns the fit's residual."""
+    for j in range(n_cols):
+        x[j] = 0.0
+        free[j] = False
+    for a in range(n_warm):
+        x[idx[a]] = x0[a]
+        free[idx[a]] = True
+    _scores(vals, xs, n_cols)
+    res = _nnls(A, b, x, free, ws, c, n_cols, xs, True)
     m = 0
     for j in range(n_cols):
         if free[j] and m < k:
-            idx[m] = ids[j]
+            idx[m] = j
             w[m] = vals[j]
             x0[m] = x[j]
             m += 1
     n_hull = m
-    for j in range(cand.shape[1]):
+    for j in range(cand.shape[0]):
         if m == k:
             break
         seen = False
         for a in range(n_hull):
-            seen = seen or idx[a] == cand[row, j]
+            seen = seen or idx[a] == cand[j]
         if not seen:
-            idx[m] = cand[row, j]
-            w[m] = cval[row, j]
+            idx[m] = cand[j]
+            w[m] = cval[j]
             x0[m] = 0.0
             m += 1
     return res
 
 
-@njit(parallel=True, **JIT)
-def _kernel(cand, cval, dense, k, V, P, off, scale, positive, tol, blocks, out_idx, out_val,
-            failed):
-    """Correct each row on its first ``k`` candidates. A row that has no solution there
-    is re-supported on the vertices whose hull holds p: among the candidates, then
-    (``dense`` not empty) among all cage vertices."""
-    n, n_cand = cand.shape
-    m_all = dense.shape[1]
+@njit(**JIT)
+def _scratch(width, k):
+    """Per-block scratch of ``_correct_row`` for supports and candidate sets of up to
+    ``width`` vertices (d <= 3)."""
+    return (np.empty((4, width)), np.empty(4), np.empty(width), np.empty(width),
+            np.empty(width), np.empty(k), np.empty(width, np.bool_), np.empty(4),
+            (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4, np.int64),
+             np.empty(4, np.int64), np.empty(4), np.empty(width)),
+            np.empty(width, np.int64))
+
+
+@njit(**JIT)
+def _correct_row(cand, cval, dense, VT, k, V, P, off, row, scale, positive, tol, scr,
+                 out_idx, out_val):
+    """Correct row ``row`` on the support ``cand`` (k,) (weights ``cval``, largest first).
+
+    A row that has no solution there, with its dense row ``dense`` (M,) given (empty:
+    none), is re-supported: the vertices whose hull holds p (at most d + 1, found by
+    non-negative least squares over all M from the support's own fit, heavier weights
+    first), then the largest weights. Writes the support and weights to ``out_idx``,
+    ``out_val`` (k,); returns whether the row failed.
+    """
+    A, b, w, x, xs, x0, free, lam, ws, idx = scr
+    m_all = dense.shape[0]
     d = V.shape[1]
     c = d + 1
-    width = max(n_cand, m_all)
+    b[0] = 1.0
+    for a in range(d):
+        b[1 + a] = -off[row, a] / scale
+    for j in range(k):
+        idx[j] = cand[j]
+        w[j] = cval[j]
+        free[j] = True
+    _fill_columns(A, V, P, row, idx, scale, k, d)
+    bad = not positive and _project(A, b, w, free, x, lam, ws, c, k) > tol
+    wild = False
+    if not positive and not bad:
+        l1x = 0.0
+        l1w = 0.0
+        for j in range(k):
+            l1x += abs(x[j])
+            l1w += abs(w[j])
+        wild = l1x > _WILD * max(l1w, 1.0)
+    if positive or bad or wild:
+        # a signed row on (nearly) affinely dependent vertices takes the positive route,
+        # whose weights are bounded; where it fails, x and free hold the non-negative
+        # least-squares fit of the constraints on the support
+        bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
+    moved = bad and m_all > k
+    if moved:
+        n_warm = 0
+        for j in range(k):
+            if free[j] and x[j] > 0.0:
+                idx[n_warm] = idx[j]
+                x0[n_warm] = x[j]
+                n_warm += 1
+        _fill_all(A, VT, P, row, scale, d)
+        bad = _hull_support(A, b, x, free, xs, ws, c, m_all, dense, k, cand, cval, idx, w, x0,
+                            n_warm) > tol
+    if moved and bad:
+        for j in range(k):
+            x[j] = x0[j]
+    elif moved:
+        _fill_columns(A, V, P, row, idx, scale, k, d)
+        bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
+    if bad and positive:
+        # the hull point nearest p: non-negative, summing to one
+        total = 0.0
+        for j in range(k):
+            total += x[j]
+        for j in range(k):
+            x[j] = x[j] / total if total > 0.0 else 1.0 / k
+    elif bad:
+        # the least-squares correction on the largest weights
+        for j in range(k):
+            idx[j] = cand[j]
+            w[j] = cval[j]
+            free[j] = True
+        _fill_columns(A, V, P, row, idx, scale, k, d)
+        bad = _project(A, b, w, free, x, lam, ws, c, k) > tol
+    for j in range(k):
+        out_idx[j] = idx[j]
+        out_val[j] = x[j]
+    return bad
+
+
+@njit(parallel=True, **JIT)
+def _kernel(cand, cval, k, V, P, off, scale, positive, tol, blocks, out_idx, out_val, failed):
+    """``_correct_row`` of every row on its given support (no re-supporting)."""
+    n, n_cand = cand.shape
+    none = np.empty(0)
+    VT = np.empty((V.shape[1], 0))
     for blk in prange(blocks):
-        A = np.empty((c, width))
-        b = np.empty(c)
-        w = np.empty(width)
-        x = np.empty(width)
-        xs = np.empty(width)
-        x0 = np.empty(k)
-        free = np.empty(width, np.bool_)
-        lam = np.empty(4)
-        ws = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4, np.int64),
-              np.empty(4, np.int64), np.empty(4))
-        idx = np.empty(width, np.int64)
-        every = np.arange(m_all)
+        scr = _scratch(n_cand, k)
         first, last = block_range(blk, blocks, n)
         for row in range(first, last):
-            b[0] = 1.0
-            for a in range(d):
-                b[1 + a] = -off[row, a] / scale
+            failed[row] = _correct_row(cand[row], cval[row], none, VT, k, V, P, off, row,
+                                       scale, positive, tol, scr, out_idx[row], out_val[row])
+
+
+@njit(**JIT)
+def _select(row, positive, c, hk, hi):
+    """The ``c`` largest weights of ``row`` (M,) (``|w|`` unless ``positive``), largest
+    first (ties: the lower vertex first), into ``hi[:c]`` (keys ``hk[:c]``).
+
+    One pass keeping the ``c`` largest so far in order: most weights fall below the
+    smallest kept and cost one comparison; the few that enter shift at most ``c``.
+    """
+    n = 0
+    for j in range(row.shape[0]):
+        key = row[j] if positive else abs(row[j])
+        if n < c:
+            pos = n
+            n += 1
+        elif key > hk[c - 1]:  # a later vertex does not displace an equal key
+            pos = c - 1
+        else:
+            continue
+        while pos > 0 and hk[pos - 1] < key:
+            hk[pos] = hk[pos - 1]
+            hi[pos] = hi[pos - 1]
+            pos -= 1
+        hk[pos] = key
+        hi[pos] = j
+
+
+@njit(parallel=True, **JIT)
+def _top_k_kernel(dense, positive, k, V, P, off, scale, tol, blocks, out_idx, out_val,
+                  failed, cut_idx, cut_val):
+    """Per row: select the ``k`` largest weights (``_select``, key by ``positive[row]``)
+    into ``cut_idx``, ``cut_val`` (N, k) as they are, and ``_correct_row`` on them with
+    the dense row for re-supporting."""
+    n, m = dense.shape
+    VT = np.ascontiguousarray(V.T)
+    for blk in prange(blocks):
+        scr = _scratch(m, k)
+        hk = np.empty(k)
+        first, last = block_range(blk, blocks, n)
+        for row in range(first, last):
+            pos = positive[row]
+            _select(dense[row], pos, k, hk, cut_idx[row])
             for j in range(k):
-                idx[j] = cand[row, j]
-                w[j] = cval[row, j]
-                free[j] = True
-            _fill_columns(A, V, P, row, idx, scale, k, d)
-            bad = not positive and _project(A, b, w, free, x, lam, ws, c, k) > tol
-            wild = False
-            if not positive and not bad:
-                l1x = 0.0
-                l1w = 0.0
-                for j in range(k):
-                    l1x += abs(x[j])
-                    l1w += abs(w[j])
-                wild = l1x > _WILD * max(l1w, 1.0)
-            if positive or bad or wild:
-                # a signed row on (nearly) affinely dependent vertices takes the positive
-                # route, whose weights are bounded
-                bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
-            moved = bad and n_cand > k
-            if moved:
-                _fill_columns(A, V, P, row, cand[row], scale, n_cand, d)
-                bad = _hull_support(A, b, x, free, ws, c, n_cand, cand[row], cval[row], k,
-                                    cand, cval, row, idx, w, x0) > tol
-            if bad and m_all > n_cand:
-                moved = True
-                _fill_columns(A, V, P, row, every, scale, m_all, d)
-                bad = _hull_support(A, b, x, free, ws, c, m_all, every, dense[row], k,
-                                    cand, cval, row, idx, w, x0) > tol
-            if moved and bad:
-                for j in range(k):
-                    x[j] = x0[j]
-            elif moved:
-                _fill_columns(A, V, P, row, idx, scale, k, d)
-                bad = not _positive(A, b, w, x, free, xs, lam, ws, c, k, tol)
-            if bad and positive:
-                # the hull point nearest p: non-negative, summing to one
-                total = 0.0
-                for j in range(k):
-                    total += x[j]
-                for j in range(k):
-                    x[j] = x[j] / total if total > 0.0 else 1.0 / k
-            elif bad:
-                # the least-squares correction on the largest weights
-                for j in range(k):
-                    idx[j] = cand[row, j]
-                    w[j] = cval[row, j]
-                    free[j] = True
-                _fill_columns(A, V, P, row, idx, scale, k, d)
-                bad = _project(A, b, w, free, x, lam, ws, c, k) > tol
-            for j in range(k):
-                out_idx[row, j] = idx[j]
-                out_val[row, j] = x[j]
-            failed[row] = bad
+                cut_val[row, j] = dense[row, cut_idx[row, j]]
+            failed[row] = _correct_row(cut_idx[row], cut_val[row], dense[row], VT, k, V, P,
+                                       off, row, scale, pos, tol, scr, out_idx[row],
+                                       out_val[row])
 
 
 def _scale(cage_vertices):
     return float(np.linalg.norm(np.ptp(cage_vertices, axis=0))) or 1.0
 
 
-def _run(cand, cval, k, cage_vertices, points, positive, offset, dense=None):
-    cand = np.ascontiguousarray(cand, dtype=np.int64)
-    dense = np.empty((len(cand), 0)) if dense is None else np.ascontiguousarray(dense, np.float64)
-    cval = np.ascontiguousarray(cval, dtype=np.float64)
+def _arrays(cage_vertices, points, offset):
     V = np.ascontiguousarray(cage_vertices, dtype=np.float64)
     P = np.ascontiguousarray(points, dtype=np.float64)
-    n = cand.shape[0]
     off = np.zeros_like(P) if offset is None else np.ascontiguousarray(offset, np.float64)
-    out_idx = np.empty((n, k), np.int64)
-    out_val = np.empty((n, k))
-    failed = np.empty(n, np.bool_)
-    if n:
-        _kernel(cand, cval, dense, k, V, P, off, _scale(V), bool(positive), CONSTRAINT_TOL,
-                n_blocks(n), out_idx, out_val, failed)
-    return out_idx, out_val, failed
+    return V, P, off
 
 
 def _sorted_by_vertex(index, value):
@@ -449,9 +573,16 @@ def correct(index, value, cage_vertices, points, *, positive=False, offset=None)
         holds non-negative weights summing to 1 whose point is the nearest the support's
         hull reaches (approximately).
     """
-    index = np.asarray(index)
-    k = index.shape[1]
-    _, out_val, failed = _run(index, value, k, cage_vertices, points, positive, offset)
+    cand = np.ascontiguousarray(index, dtype=np.int64)
+    cval = np.ascontiguousarray(value, dtype=np.float64)
+    V, P, off = _arrays(cage_vertices, points, offset)
+    n, k = cand.shape
+    out_idx = np.empty((n, k), np.int64)
+    out_val = np.empty((n, k))
+    failed = np.empty(n, np.bool_)
+    if n:
+        _kernel(cand, cval, k, V, P, off, _scale(V), bool(positive), CONSTRAINT_TOL,
+                n_blocks(n), out_idx, out_val, failed)
     return out_val, failed
 
 
@@ -484,14 +615,58 @@ def correct_dense(dense, cage_vertices, points, *, rows=None, positive=False, of
     return failed
 
 
-def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None, candidates=None):
+def truncate(dense, cage_vertices, points, k, positive, *, offset=None):
+    """``top_k`` with a per-row ``positive``, also giving the plain cut it started from.
+
+    One compiled pass over the rows, in parallel: per row an O(M) selection of the
+    ``k`` largest weights and their correction, O(K) for most rows; a row that needs
+    re-supporting adds a non-negative least-squares fit over the M vertices, started
+    from its support's own fit (a few O(M) steps).
+
+    Parameters
+    ----------
+    dense : (N, M) float64, the exact rows (read, not copied, when float64 and C-ordered)
+    cage_vertices : (M, d) float64
+    points : (N, d) float64
+    k : int, 1 <= k <= M
+    positive : (N,) bool, which rows stay non-negative (their support: the largest ``w``)
+    offset : as in ``top_k``
+
+    Returns
+    -------
+    index : (N, k) int32, sorted by cage vertex within each row
+    value : (N, k) float64
+    failed : (N,) bool
+    cut_index : (N, k) int32, the ``k`` largest weights (``|w|``, or ``w`` on positive
+        rows), sorted by cage vertex
+    cut_value : (N, k) float64, those weights renormalised to sum 1 (left as they are
+        where their sum is below 1e-12 in magnitude)
+    """
+    dense = np.ascontiguousarray(dense, dtype=np.float64)
+    n, m = dense.shape
+    V, P, off = _arrays(cage_vertices, points, offset)
+    out_idx = np.empty((n, k), np.int64)
+    out_val = np.empty((n, k))
+    cut_idx = np.empty((n, k), np.int64)
+    cut_val = np.empty((n, k))
+    failed = np.empty(n, np.bool_)
+    if n:
+        _top_k_kernel(dense, np.ascontiguousarray(positive, np.bool_), k, V, P, off,
+                      _scale(V), CONSTRAINT_TOL, n_blocks(n), out_idx, out_val, failed,
+                      cut_idx, cut_val)
+    total = cut_val.sum(axis=1, keepdims=True)
+    cut_val = np.divide(cut_val, total, out=cut_val, where=np.abs(total) > 1e-12)
+    return (*_sorted_by_vertex(out_idx, out_val), failed, *_sorted_by_vertex(cut_idx, cut_val))
+
+
+def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None):
     """Truncate dense rows to ``k`` entries per row and correct them.
 
     The support is the ``k`` largest weights (largest ``|w|``, or largest ``w`` when
-    ``positive``). A positive row whose support's hull misses ``p`` is re-supported: the
-    few vertices of the candidates whose hull holds ``p`` (at most d + 1), then the
-    largest weights; the candidates are the ``candidates`` largest weights (default
-    ``max(4 k, 32)``), and all ``M`` for the rows that still fail.
+    ``positive``). A row with no solution there (a positive row whose support's hull
+    misses ``p``; a signed row on affinely dependent vertices) is re-supported: the few
+    vertices (at most d + 1) whose hull holds ``p``, chosen among all M by non-negative
+    least squares that takes heavier weights first, then the largest weights.
 
     Parameters
     ----------
@@ -501,7 +676,6 @@ def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None, candi
     k : int >= 1; ``k >= M`` keeps every weight (and still corrects)
     positive : bool
     offset : (N, d) float64, optional; see ``correct``
-    candidates : int, optional
 
     Returns
     -------
@@ -510,71 +684,11 @@ def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None, candi
     failed : (N,) bool, rows where no support of k' vertices was found on which the
         identities (and positivity) hold; their values are as in ``correct``
     """
-    dense = np.asarray(dense)
-    n, m = dense.shape
+    n, m = np.shape(dense)
     if k < 1:
         raise ValueError(f"k must be at least 1, got {k}")
-    k = min(int(k), m)
-    n_cand = min(m, max(4 * k, 32) if candidates is None else max(int(candidates), k))
-    cand = _largest(dense, positive, n_cand)
-    cval = np.take_along_axis(dense, cand, axis=1)
-    index, value, failed = _run(cand, cval, k, cage_vertices, points, positive, offset,
-                                dense)
-    return (*_sorted_by_vertex(index, value), failed)
-
-
-@njit(parallel=True, **JIT)
-def _largest_kernel(dense, positive, c, blocks, out):
-    n, m = dense.shape
-    for blk in prange(blocks):
-        key = np.empty(m)
-        order = np.empty(m, np.int64)
-        first, last = block_range(blk, blocks, n)
-        for row in range(first, last):
-            for j in range(m):
-                key[j] = dense[row, j] if positive else abs(dense[row, j])
-                order[j] = j
-            # quickselect (descending) until the c largest lead, then sort those
-            lo, hi = 0, m - 1
-            while lo < hi:
-                pivot = key[order[(lo + hi) // 2]]
-                i, j = lo, hi
-                while i <= j:
-                    while key[order[i]] > pivot:
-                        i += 1
-                    while key[order[j]] < pivot:
-                        j -= 1
-                    if i <= j:
-                        order[i], order[j] = order[j], order[i]
-                        i += 1
-                        j -= 1
-                if c - 1 <= j:
-                    hi = j
-                elif c - 1 >= i:
-                    lo = i
-                else:
-                    break
-            for a in range(1, c):
-                o = order[a]
-                b = a - 1
-                while b >= 0 and key[order[b]] < key[o]:
-                    order[b + 1] = order[b]
-                    b -= 1
-                order[b + 1] = o
-            for a in range(c):
-                out[row, a] = order[a]
-
-
-def _largest(dense, positive, c):
-    """(N, c) int64: the columns of the ``c`` largest weights (``|w|`` unless
-    ``positive``) of each row, largest first."""
-    dense = np.ascontiguousarray(dense, dtype=np.float64)
-    if c >= dense.shape[1]:
-        return np.argsort(-(dense if positive else np.abs(dense)), axis=1, kind="stable")
-    out = np.empty((dense.shape[0], c), np.int64)
-    if len(out):
-        _largest_kernel(dense, bool(positive), c, n_blocks(len(out)), out)
-    return out
+    flags = np.full(n, bool(positive))
+    return truncate(dense, cage_vertices, points, min(int(k), m), flags, offset=offset)[:3]
 
 
 def green_offset(face_weights, cage_vertices, cage_faces):

@@ -142,7 +142,7 @@ def test_positive_support_grows_to_hold_the_point():
     V /= np.linalg.norm(V, axis=1, keepdims=True)
     P = rng.uniform(-0.3, 0.3, (50, dim))
     w = np.exp(-8.0 * np.linalg.norm(V[None] - P[:, None], axis=2))  # near vertices weigh most
-    index, value, failed = top_k(w, V, P, 8, positive=True, candidates=8)
+    index, value, failed = top_k(w, V, P, 8, positive=True)
     assert not failed.any() and value.min() >= 0.0
     pou, rep = errors(index, value, V, P)
     assert pou.max() < 1e-13 and rep.max() < 1e-13
