@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from . import __version__
+from .checks import RENORMALISE_MIN, check_count
 from .correction import green_offset, truncate
 from .deform import deform
 from .errors import InputError
@@ -49,7 +50,7 @@ def sparsify(dense, k):
     value = np.take_along_axis(dense, index, axis=1)
     total = value.sum(axis=1, keepdims=True)
     # a point whose kept weights cancel cannot be renormalised; keep its raw values
-    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > 1e-12)
+    value = np.divide(value, total, out=value.copy(), where=np.abs(total) > RENORMALISE_MIN)
     return index.astype(np.int32), value
 
 
@@ -305,14 +306,16 @@ def _check_solver(method, solver, refine):
     """The harmonic solver to use (default grid); InputError for options that do not apply."""
     if method != "harmonic":
         if solver is not None or refine is not None:
-            raise InputError(f"--solver/--refine apply to -m harmonic only, not -m {method}")
+            raise InputError(f"applies to harmonic coordinates only, not to {method}",
+                             param="solver" if solver is not None else "refine",
+                             value=solver if solver is not None else refine)
         return None
     solver = solver or "grid"
     if solver not in ("grid", "bem"):
-        raise InputError(f"--solver {solver}: use grid or bem")
+        raise InputError("use grid or bem", param="solver", value=solver)
     if refine is not None and solver != "bem":
-        raise InputError(f"--refine {refine}: only for --solver bem (the grid solver takes "
-                         "--grid)")
+        raise InputError("only for the boundary-element solver (bem); the grid solver takes a "
+                         "grid size", param="refine", value=refine)
     return solver
 
 
@@ -350,6 +353,8 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     >>> w.vertex_weights.shape, round(float(w.vertex_weights.sum()), 5)
     ((1, 8), 1.0)
     """
+    if sparse is not None:
+        sparse = check_count(sparse, "sparse", 1, "weights per point")
     points = np.ascontiguousarray(points, dtype=np.float64)
     if points.shape[1] != cage.dim:
         raise InputError(f"the model is {points.shape[1]}D but the cage is {cage.dim}D")
@@ -368,9 +373,7 @@ def bind(method: str, points: np.ndarray, cage: Cage, *, grid: int | None = None
     if solver and found is None:
         harmonic_options["inside"] = inside
     if sparse is not None:
-        if isinstance(sparse, bool) or int(sparse) != sparse or sparse < 1:
-            raise InputError(f"--sparse {sparse}: K must be a whole number of at least 1")
-        stored, info, quality = bind_sparse(method, points, cage, int(sparse), grid=grid,
+        stored, info, quality = bind_sparse(method, points, cage, sparse, grid=grid,
                                             dtype=dtype, progress=progress, inside=inside,
                                             timings=timings,
                                             harmonic_options=harmonic_options)

@@ -9,7 +9,10 @@ point-triangle distance kernels it needs.
 import numpy as np
 from numba import njit, prange
 
+from .checks import ZERO_FACE_AREA, ZERO_POLYGON_AREA
 from .errors import InputError
+from .geometry2d import self_intersections as self_intersections_2d
+from .geometry2d import signed_area
 from .progress import DEFAULT_CHUNK, iter_chunks
 
 
@@ -49,6 +52,15 @@ def face_areas(vertices, faces):
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def nondegenerate_faces(vertices, faces):
+    """(F,) bool: faces with three distinct vertices and an area above ``ZERO_FACE_AREA``
+    times the bounding-box diagonal squared."""
+    distinct = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
+        faces[:, 2] != faces[:, 0])
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
+    return distinct & (face_areas(vertices, faces) > ZERO_FACE_AREA * diag * diag)
+
+
 def cage_problems(vertices, faces):
     """What makes a 3D cage unusable, as short phrases (empty when it is fine).
 
@@ -62,10 +74,7 @@ def cage_problems(vertices, faces):
     problems : list of str
     """
     problems = []
-    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (
-        faces[:, 2] == faces[:, 0])
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
-    degenerate = np.flatnonzero(repeated | (face_areas(vertices, faces) <= 1e-14 * diag * diag))
+    degenerate = np.flatnonzero(~nondegenerate_faces(vertices, faces))
     if len(degenerate):
         problems.append(f"{len(degenerate)} zero-area face(s) (first: face {degenerate[0]}); "
                         "remove or fix them")
@@ -301,7 +310,7 @@ def self_intersections(vertices, faces):
         return np.zeros((0, 2), np.int64)
     tri = V[F]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    usable = _nondegenerate(V, F)
+    usable = nondegenerate_faces(V, F)
     order = np.argsort(lo[:, 0], kind="stable")
     pairs = _intersecting_pairs(V, F, usable, order, lo, hi)
     if not pairs:
@@ -388,13 +397,6 @@ def closest_faces(points, vertices, faces, progress=None):
     for sl in iter_chunks(len(P), DEFAULT_CHUNK, progress):
         _closest_kernel(P[sl], V, F, dist[sl], face[sl])
     return dist, face
-def _nondegenerate(vertices, faces):
-    """(F,) bool: faces with three distinct vertices and an area above rounding noise."""
-    distinct = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
-        faces[:, 2] != faces[:, 0])
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
-    return distinct & (face_areas(vertices, faces) > 1e-14 * diag * diag)
-
 
 def connected_components(n_vertices, faces):
     """Number of connected pieces of a triangle mesh (isolated vertices not counted)."""
@@ -473,7 +475,7 @@ def check_cage(vertices, faces, model_points=None, max_pairs=5, clearance=True, 
         "boundary_edges": int((count == 1).sum()),
         "nonmanifold_edges": int((count > 2).sum()),
         "misoriented_edges": int(((count == 2) & (balance != 0)).sum()),
-        "degenerate_faces": int((~_nondegenerate(vertices, faces)).sum()),
+        "degenerate_faces": int((~nondegenerate_faces(vertices, faces)).sum()),
         "signed_volume": volume,
         "outward": bool(closed_oriented and volume > 0),
         "self_intersections": int(len(pairs)),
@@ -538,104 +540,16 @@ def format_check(report, name):
     return lines
 
 
-def polygon_signed_area(polygon):
-    """Shoelace area of the raw numbers: positive when counter-clockwise in an x-right, y-up
-    frame (which is clockwise on screen, where y points down)."""
-    x, y = polygon[:, 0], polygon[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-MAX_POLYGON_PAIRS = 64  # crossing pairs kept for a report; the first is always among them
-
-
-@njit(cache=True)
-def _orient_sign(ax, ay, bx, by, cx, cy):
-    d = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-    return (d > 0) - (d < 0)
-
-
-@njit(cache=True)
-def _edges_meet(p, q, i, j):
-    d1 = _orient_sign(p[i, 0], p[i, 1], q[i, 0], q[i, 1], p[j, 0], p[j, 1])
-    d2 = _orient_sign(p[i, 0], p[i, 1], q[i, 0], q[i, 1], q[j, 0], q[j, 1])
-    d3 = _orient_sign(p[j, 0], p[j, 1], q[j, 0], q[j, 1], p[i, 0], p[i, 1])
-    d4 = _orient_sign(p[j, 0], p[j, 1], q[j, 0], q[j, 1], q[i, 0], q[i, 1])
-    if d1 * d2 > 0 or d3 * d4 > 0:
-        return False
-    if d1 == 0 and d2 == 0:
-        # collinear: they meet only where their extents overlap on both axes
-        for a in range(2):
-            lo_i, hi_i = min(p[i, a], q[i, a]), max(p[i, a], q[i, a])
-            lo_j, hi_j = min(p[j, a], q[j, a]), max(p[j, a], q[j, a])
-            if lo_i > hi_j or lo_j > hi_i:
-                return False
-    return True
-
-
-@njit(cache=True)
-def _sweep_crossings(p, q, order, xmin, xmax, ymin, ymax, keep):
-    """Crossing pairs by a sweep over edges sorted by their left end: each edge is tested
-    only against the edges that start before it ends. O(m log m + candidates) time and
-    O(m) memory. Returns (pairs (k, 2), count, the lexicographically first pair)."""
-    m = p.shape[0]
-    out = np.empty((keep, 2), np.int64)
-    count = 0
-    first_i, first_j = m, m
-    for a in range(m):
-        i = order[a]
-        for b in range(a + 1, m):
-            j = order[b]
-            if xmin[j] > xmax[i]:
-                break
-            if ymin[j] > ymax[i] or ymin[i] > ymax[j]:
-                continue
-            lo, hi = min(i, j), max(i, j)
-            if hi - lo == 1 or (lo == 0 and hi == m - 1):
-                continue  # neighbours share a vertex
-            if _edges_meet(p, q, lo, hi):
-                if count < keep:
-                    out[count, 0], out[count, 1] = lo, hi
-                count += 1
-                if lo < first_i or (lo == first_i and hi < first_j):
-                    first_i, first_j = lo, hi
-    return out[:min(count, keep)], count, first_i, first_j
-
-
-def polygon_self_intersections(polygon):
-    """Pairs (i, j), i < j, of non-adjacent polygon edges that cross or touch, sorted; at
-    most ``MAX_POLYGON_PAIRS`` of them, always including the first (smallest i, then j).
-
-    Parameters
-    ----------
-    polygon : (m, 2) float64
-
-    Returns
-    -------
-    list of (int, int)
-    """
-    p = np.ascontiguousarray(polygon, dtype=np.float64)
-    q = np.roll(p, -1, axis=0)
-    xmin, xmax = np.minimum(p[:, 0], q[:, 0]), np.maximum(p[:, 0], q[:, 0])
-    ymin, ymax = np.minimum(p[:, 1], q[:, 1]), np.maximum(p[:, 1], q[:, 1])
-    order = np.argsort(xmin, kind="stable")
-    pairs, count, fi, fj = _sweep_crossings(p, q, order, xmin, xmax, ymin, ymax,
-                                            MAX_POLYGON_PAIRS)
-    found = {(int(a), int(b)) for a, b in pairs}
-    if count:
-        found.add((int(fi), int(fj)))
-    return sorted(found)
-
-
 def validate_polygon(polygon, path):
     """Refuse a polygon that is not simple or has no area."""
     m = len(polygon)
     if m < 3:
         raise InputError(f"{path}: has {m} vertices; a polygon needs at least 3")
-    crossings = polygon_self_intersections(polygon)
+    crossings = self_intersections_2d(polygon)
     if crossings:
         a, b = crossings[0]
         raise InputError(f"{path}: the polygon intersects itself (edges {a} and {b} cross); "
                          "reorder or move its vertices")
     scale = float(np.ptp(polygon, axis=0).max())
-    if abs(polygon_signed_area(polygon)) <= 1e-12 * scale * scale:
+    if abs(signed_area(polygon)) <= ZERO_POLYGON_AREA * scale * scale:
         raise InputError(f"{path}: the polygon has zero area; its vertices must not be collinear")

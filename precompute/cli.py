@@ -21,12 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .checks import MAX_COORDINATE, MAX_FPS, MAX_PADDING, MAX_POLYGON_VERTICES, check_span
 from .errors import InputError
 
-MAX_POLYGON_VERTICES = 100_000
-MAX_PADDING = 10.0  # cage --margin and --offset, in bounding-box diagonals
 SUGGESTED_K = 16  # the --sparse K a refusal for memory proposes
-MAX_FPS = 1000  # export --fps: frames baked per second of keyframes
 
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
@@ -218,6 +216,21 @@ def main(argv=None):
                        "cage with fewer vertices")
 
 
+# library parameters whose option is not named after them
+OPTIONS = {"target_faces": "--faces", "r": "--circle R"}
+
+
+def error_line(err, args):
+    """The ``error: ...`` line of an InputError: one about a library parameter names the
+    option that set it."""
+    if err.param is not None and (err.param in OPTIONS or hasattr(args, err.param)):
+        option = OPTIONS.get(err.param, "--" + err.param.replace("_", "-"))
+        if err.value is None:  # the option is missing, not wrong
+            return f"error: {option}: {err.problem}"
+        return f"error: {option} {err.value}: {err.problem}"
+    return f"error: {err}"
+
+
 def run_command(args, memory_advice, failures=()):
     """Run ``args.run(args)``; return the exit code, printing a failure as one line.
 
@@ -247,7 +260,7 @@ def run_command(args, memory_advice, failures=()):
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except InputError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(error_line(err, args), file=sys.stderr)
         return 2
     except MemoryError:
         print(f"error: out of memory; {memory_advice}", file=sys.stderr)
@@ -563,9 +576,9 @@ def cmd_polygon(args):
         raise InputError(f"{out}: a polygon file must end in .txt")
     flag, values = ("--circle", args.circle) if args.circle else ("--rect", args.rect)
     _finite(flag, *values)
-    if sum(abs(v) for v in values) > io.MAX_COORDINATE:
+    if sum(abs(v) for v in values) > MAX_COORDINATE:
         raise InputError(f"{flag} {' '.join(f'{v:g}' for v in values)}: the polygon would "
-                         f"reach past {io.MAX_COORDINATE:.0e}; give smaller numbers")
+                         f"reach past {MAX_COORDINATE:.0e}; give smaller numbers")
     count = args.count if args.count is not None else (16 if args.circle else 8)
     if count > MAX_POLYGON_VERTICES:
         raise InputError(f"--count {count}: give at most {MAX_POLYGON_VERTICES} vertices (every "
@@ -619,7 +632,7 @@ def cmd_cage(args):
                              "model's bounding-box diagonal)")
     check_output(out)
     vertices, faces = io.load_mesh(args.model)
-    io.check_extent(vertices, args.model)
+    check_span(vertices, args.model)
     resolution = DEFAULT_RESOLUTION if args.resolution is None else args.resolution
     offset = DEFAULT_OFFSET if args.offset is None else args.offset
     subdiv = 1 if args.subdiv is None else args.subdiv
@@ -657,7 +670,8 @@ def cmd_cage(args):
 
 def cmd_check_cage(args):
     from . import io
-    from .cage import check_cage, format_check, polygon_signed_area, validate_polygon
+    from .cage import check_cage, format_check, validate_polygon
+    from .geometry2d import signed_area
 
     path = Path(args.cage)
     if path.suffix.lower() == ".txt":
@@ -665,7 +679,7 @@ def cmd_check_cage(args):
             raise InputError(f"--model {args.model}: only for 3D cages; a polygon's points "
                              "are a grid over the image")
         polygon = io.load_polygon(path)
-        area = polygon_signed_area(polygon)
+        area = signed_area(polygon)
         try:
             validate_polygon(polygon, path)
             problems = []
@@ -681,7 +695,7 @@ def cmd_check_cage(args):
         raw_vertices, raw_faces = io.load_mesh(path)
         if len(raw_faces) == 0:
             raise InputError(f"{path}: has no faces; a cage must be a closed triangle mesh")
-        io.check_extent(raw_vertices, path)
+        check_span(raw_vertices, path)
         vertices, faces, _ = io.weld(raw_vertices, raw_faces)
         points = io.load_mesh(args.model)[0] if args.model else None
         report = check_cage(vertices, faces, points)

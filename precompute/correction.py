@@ -35,6 +35,7 @@ steps of non-negative least squares.
 import numpy as np
 from numba import njit, prange
 
+from .checks import RENORMALISE_MIN
 from .numerics import JIT, block_range, n_blocks
 
 __all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k", "truncate"]
@@ -640,7 +641,7 @@ def truncate(dense, cage_vertices, points, k, positive, *, offset=None):
     cut_index : (N, k) int32, the ``k`` largest weights (``|w|``, or ``w`` on positive
         rows), sorted by cage vertex
     cut_value : (N, k) float64, those weights renormalised to sum 1 (left as they are
-        where their sum is below 1e-12 in magnitude)
+        where their sum is below ``RENORMALISE_MIN`` in magnitude)
     """
     dense = np.ascontiguousarray(dense, dtype=np.float64)
     n, m = dense.shape
@@ -655,7 +656,7 @@ def truncate(dense, cage_vertices, points, k, positive, *, offset=None):
                       _scale(V), CONSTRAINT_TOL, n_blocks(n), out_idx, out_val, failed,
                       cut_idx, cut_val)
     total = cut_val.sum(axis=1, keepdims=True)
-    cut_val = np.divide(cut_val, total, out=cut_val, where=np.abs(total) > 1e-12)
+    cut_val = np.divide(cut_val, total, out=cut_val, where=np.abs(total) > RENORMALISE_MIN)
     return (*_sorted_by_vertex(out_idx, out_val), failed, *_sorted_by_vertex(cut_idx, cut_val))
 
 

@@ -175,9 +175,9 @@ def test_too_large_a_system_is_refused_up_front():
     V, F = box_cage([0, 0, 0], [1, 1, 1])
     P = interior_points(10, [0] * 3, [1] * 3)
     need = bem_memory_estimate(10, 8, 6 * 4**6, 12 * 4**6)
-    with pytest.raises(InputError, match=r"--refine 6: .* GiB .* use --refine \d"):
+    with pytest.raises(InputError, match=r"refine=6: .* GiB .* refine \d times or less"):
         bem_3d(P, V, F, refine=6, memory_limit=need - 1)
-    with pytest.raises(InputError, match="--refine"):
+    with pytest.raises(InputError, match="refine=-1: use 0 to"):
         bem_3d(P, V, F, refine=-1)
 
 
@@ -203,7 +203,7 @@ def test_cli_bem_names_the_solver(tmp_path, capsys):
     assert main(["info", str(out)]) == 0
     assert "solver: boundary elements" in capsys.readouterr().out
     assert main(["weights", *args, "--refine", "1"]) == 2
-    assert "--solver bem" in capsys.readouterr().err
+    assert "error: --refine 1: only for the boundary-element solver (bem)" in capsys.readouterr().err
     assert main(["weights", *args[:3], "mvc", *args[4:], "--solver", "bem"]) == 2
 
 
@@ -225,3 +225,43 @@ def test_cli_bem_2d_image(tmp_path, capsys):
     assert meta["solver"]["dim"] == 2 and meta["solver"]["sub_faces"] == 8 * 64
     assert meta["quality"]["exact"]["partition_of_unity"]["max"] <= EXACT_TOL
     assert meta["quality"]["exact"]["min_weight"] >= NEG_TOL
+
+
+def test_progress_counts_every_point():
+    from conftest import ProgressCounter
+
+    V, F = box_cage([0, 0, 0], [1, 1, 1])
+    P = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [0.2, 0.3, 0.4]])
+    bar = ProgressCounter()
+    bem_3d(P, V, F, refine=1, progress=bar)
+    assert bar.n == 3
+
+
+def test_split_evaluation_matches_the_closed_form():
+    """The coordinates evaluated from the fluxes by the split single layer (closed form
+    for the mean flux per cage face and near a face, quadrature of the deviations
+    elsewhere) against the closed form of every sub-face, at points from 1e-9 of the
+    cage to deep inside."""
+    from precompute.bem import _evaluate_3d
+    from precompute.green import green_3d
+
+    V, F = l_box()
+    Vr, Fr, hat, _ = refine_cage(V, F, 2)
+    rng = np.random.default_rng(4)
+    # a flux that varies smoothly across each face and jumps between faces
+    centroids = Vr[Fr].mean(axis=1)
+    flux = np.sin(centroids @ rng.normal(size=(3, V.shape[0])) * 3.0) + rng.normal(
+        size=(F.shape[0], V.shape[0])).repeat(16, axis=0)
+    face = rng.integers(0, F.shape[0], 300)
+    bary = rng.dirichlet([1, 1, 1], 300)
+    normal = np.cross(V[F[face, 1]] - V[F[face, 0]], V[F[face, 2]] - V[F[face, 0]])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    depth = 10.0 ** rng.uniform(-9, -0.5, 300)
+    P = np.einsum("pk,pkd->pd", bary, V[F[face]]) - depth[:, None] * normal
+    P = np.vstack([P, interior_points(100, [0, 0, 0], [2, 2, 1])])
+    P = P[~((P[:, 0] > 1.0) & (P[:, 1] > 1.0))]
+    inside = np.ones(len(P), bool)
+    W = _evaluate_3d(P, inside, V, F, Vr, Fr, flux, 128, None)
+    phi, psi = green_3d(P, Vr, Fr)
+    exact = phi @ hat + psi @ flux
+    assert np.abs(W - exact).max() <= 1e-4 * np.abs(flux).max()

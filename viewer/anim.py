@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from precompute.checks import check_positive
 from precompute.errors import InputError
 from precompute.io import atomic_write, save_image
 from precompute.npzfile import read_arrays
@@ -199,8 +200,7 @@ def export(sequence, render, folder=None, outputs=(), fps=24):
     """
     if len(sequence) < 2:
         raise InputError("exporting needs at least two keyframes (K adds the current pose)")
-    if not fps > 0:
-        raise InputError(f"--fps {fps}: give a positive number of frames per second")
+    fps = check_positive(fps, "fps")
     if folder is not None:
         folder = Path(folder)
         try:
