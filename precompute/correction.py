@@ -33,9 +33,9 @@ an active set over K variables); the rows that need another support add a few O(
 steps of non-negative least squares.
 """
 import numpy as np
-from numba import njit, prange
 
 from .checks import RENORMALISE_MIN
+from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
 
 __all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k", "truncate"]
