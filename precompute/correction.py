@@ -38,7 +38,8 @@ from .checks import RENORMALISE_MIN
 from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
 
-__all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "top_k", "truncate"]
+__all__ = ["CONSTRAINT_TOL", "correct", "correct_dense", "green_offset", "spread_support", "top_k",
+           "truncate"]
 
 # A row counts as corrected when both identities hold to this, relative to the cage's
 # bounding-box diagonal (the sum of weights to this absolutely). Achieved residuals are
@@ -690,6 +691,76 @@ def top_k(dense, cage_vertices, points, k, *, positive=False, offset=None):
         raise ValueError(f"k must be at least 1, got {k}")
     flags = np.full(n, bool(positive))
     return truncate(dense, cage_vertices, points, min(int(k), m), flags, offset=offset)[:3]
+
+
+@njit(parallel=True, **JIT)
+def _spread_kernel(dense, D2, k, extra, blocks, out):
+    """``spread_support``'s rows: the ``k - extra`` largest weights, then ``extra``
+    vertices each chosen to minimise sum_j |w_j| (squared distance from v_j to the
+    nearest chosen vertex); ``D2`` (M, M) the squared distances between cage vertices."""
+    n, m = dense.shape
+    base = k - extra
+    for blk in prange(blocks):
+        hk = np.empty(k)
+        near = np.empty(m)
+        taken = np.empty(m, np.bool_)
+        first, last = block_range(blk, blocks, n)
+        for row in range(first, last):
+            _select(dense[row], True, base, hk, out[row])
+            for j in range(m):
+                taken[j] = False
+                near[j] = np.inf
+            for a in range(base):
+                s = out[row, a]
+                taken[s] = True
+                for j in range(m):
+                    near[j] = min(near[j], D2[j, s])
+            for e in range(extra):
+                best = np.inf
+                pick = -1
+                for cand in range(m):
+                    if taken[cand]:
+                        continue
+                    cost = 0.0
+                    for j in range(m):
+                        cost += abs(dense[row, j]) * min(near[j], D2[j, cand])
+                    if cost < best:
+                        best = cost
+                        pick = cand
+                out[row, base + e] = pick
+                taken[pick] = True
+                for j in range(m):
+                    near[j] = min(near[j], D2[j, pick])
+
+
+def spread_support(dense, cage_vertices, k, extra=1):
+    """Supports of ``k`` vertices that cover where a row's weight lies, not only its peak.
+
+    The ``k - extra`` largest weights, then ``extra`` more vertices chosen greedily so
+    that every vertex's weight has a chosen vertex near it (each minimises
+    sum_j |w_j| d(v_j, chosen)^2). Where the largest weights all sit on one side of a
+    point (near a coarse cage), the added vertex stands for the weight on the far side,
+    so that the correction moves less weight across the cage. O(extra M^2) per row: for
+    the small cages of a skin, not for sparse binds of fine cages.
+
+    Parameters
+    ----------
+    dense : (N, M) float64
+    cage_vertices : (M, d) float64
+    k : int, 1 <= k <= M
+    extra : int, 0 <= extra < k
+
+    Returns
+    -------
+    (N, k) int64, distinct vertices per row (the largest weights first)
+    """
+    dense = np.ascontiguousarray(dense, dtype=np.float64)
+    V = np.asarray(cage_vertices, dtype=np.float64)
+    D2 = ((V[:, None, :] - V[None, :, :]) ** 2).sum(axis=2)
+    out = np.empty((len(dense), k), np.int64)
+    if len(dense):
+        _spread_kernel(dense, D2, k, min(extra, k - 1), n_blocks(len(dense)), out)
+    return out
 
 
 def green_offset(face_weights, cage_vertices, cage_faces):

@@ -143,10 +143,15 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
     points : (N, dim) float64, the rest positions
     k : int, influences per point (at most M are kept)
     positive : bool
-        True: a support of K vertices (the largest weights, or vertices whose hull holds
-        the point) with partition of unity and linear precision restored by the nearest
-        non-negative weights (``precompute.correction.top_k``), so affine motions of the
-        whole cage stay exact; False: the K largest renormalised (``plain_influences``).
+        True: a support of K vertices with partition of unity and linear precision
+        restored by the nearest non-negative weights (``precompute.correction``), so
+        affine motions of the whole cage stay exact; False: the K largest renormalised
+        (``plain_influences``). The support is the largest weights but for ``k // 8``
+        (at least one) vertices that stand for where the rest of the weight lies
+        (``spread_support``): where the largest weights sit on one side of the point, the
+        correction then moves less weight across the cage. Rows whose spread support's
+        hull misses the point take ``top_k``'s (the largest weights, re-supported by
+        vertices whose hull holds the point).
 
     Returns
     -------
@@ -167,11 +172,18 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
     if not positive:
         index, value = plain_influences(dense, k)
         return index, value, np.zeros(len(dense), bool)
-    from .correction import top_k
+    from .correction import correct, spread_support, top_k
 
-    index, value, unreproduced = top_k(dense, np.asarray(cage_vertices, np.float64),
-                                       np.asarray(points, np.float64), k, positive=True)
-    return index.astype(np.int64), value, unreproduced
+    V = np.asarray(cage_vertices, np.float64)
+    points = np.asarray(points, np.float64)
+    index = spread_support(dense, V, k, max(1, k // 8))
+    value, missed = correct(index, np.take_along_axis(dense, index, axis=1), V, points,
+                            positive=True)
+    unreproduced = np.zeros(len(dense), bool)
+    if missed.any():
+        index[missed], value[missed], unreproduced[missed] = top_k(
+            dense[missed], V, points[missed], k, positive=True)
+    return index, value, unreproduced
 
 
 def group_moves(cage_vertices: np.ndarray, fraction: float = 0.05,

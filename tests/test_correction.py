@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from precompute.correction import CONSTRAINT_TOL, correct, green_offset, top_k
+from precompute.correction import CONSTRAINT_TOL, correct, green_offset, spread_support, top_k
 
 SETTINGS = settings(max_examples=40, deadline=None)
 
@@ -166,3 +166,28 @@ def test_green_offset_is_held(dim):
     assert not failed.any()
     pou, rep = errors(index, value, V, P, offset)
     assert pou.max() < 1e-13 and rep.max() < 1e-13
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**31), dim=st.sampled_from([2, 3]), m=st.integers(5, 30),
+       k=st.integers(2, 12), extra=st.integers(1, 3))
+def test_spread_support_takes_the_largest_then_covers_the_rest(seed, dim, m, k, extra):
+    k = min(k, m)
+    extra = min(extra, k - 1)
+    V = cloud(seed, dim, m)
+    _, w = inside_points(V, 15, seed + 1)
+    index = spread_support(w, V, k, extra)
+    assert index.shape == (15, k)
+    assert all(len(set(row)) == k for row in index)
+    base = k - extra
+    np.testing.assert_array_equal(np.sort(index[:, :base], axis=1),
+                                  np.sort(np.argsort(-w, axis=1, kind="stable")[:, :base], axis=1))
+    d2 = ((V[:, None] - V[None]) ** 2).sum(axis=2)
+    for row, wr in zip(index, w):
+        # each added vertex is the one that leaves the least weighted squared distance
+        # from every vertex to its nearest chosen vertex (brute force over the others)
+        for e in range(base, k):
+            chosen = list(row[:e])
+            cost = [np.inf if c in chosen else (wr * d2[:, chosen + [c]].min(axis=1)).sum()
+                    for c in range(m)]
+            assert np.isclose(cost[row[e]], min(cost), rtol=1e-12)
