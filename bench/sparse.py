@@ -16,9 +16,13 @@ cache first. Reported per case:
 - rest: the stored (float32) partition-of-unity and reproduction maxima
 - bind s, peak GB
 
-``--stream N`` binds N random points in a box cage of about 2,000 faces (a 13 x 13 x 13
-grid of cells on each side) with mean value coordinates at ``--sparse 16``, and, for
-comparison, densely at a tenth of N.
+``--stream N`` runs the command line, ``cage-precompute weights points.ply cage.obj -m mvc
+--sparse 16``, on N random points (a point-cloud PLY written to a temporary folder and
+removed after) in a box cage of about 2,000 faces (a 13 x 13 x 13 grid of cells on each
+side): its wall time, its peak resident set (``ru_maxrss`` of the finished child), and the
+phases its weights file records (coordinates, truncation and correction, report). For
+comparison it binds densely a tenth of N, at most 30,000 points (the dense rows of more
+would not fit this machine).
 
 Shared pairs come from shared/data (``--data``, default ``$CAGEDEFORM_DATA`` or
 ``../shared/data``). Results go to bench/results/sparse.json (and to ``--json``).
@@ -29,6 +33,7 @@ import os
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -71,6 +76,45 @@ def run_case(case):
             "correction": q.get("correction")}
 
 
+def run_stream(n, k):
+    """The streamed bind of ``n`` random points through the command line; its figures."""
+    import numpy as np
+
+    from precompute.cagegen import box_cage
+    from precompute.meshfiles import write_mesh
+
+    V, F = box_cage([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0], (13, 13, 13))
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cage = tmp / "cage.obj"
+        cage.write_bytes(write_mesh(cage, V, F))
+        rng = np.random.default_rng(0)
+        for name, count in (("warm", 64), ("points", n)):  # the first compiles, if needed
+            model = tmp / f"{name}.ply"
+            model.write_bytes(write_mesh(model, rng.uniform(-0.98, 0.98, (count, 3)),
+                                         np.zeros((0, 3), int)))
+            out = tmp / f"{name}.npz"
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "precompute", "weights", str(model), str(cage),
+                            "-m", "mvc", "--sparse", str(k), "-o", str(out), "--quiet"],
+                           cwd=ROOT, check=True)
+            seconds = time.perf_counter() - t0
+        # the largest resident set of any finished child: the large bind's
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+        with np.load(out, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+        file_bytes = out.stat().st_size
+    q = meta["quality"]
+    return {"kind": "stream", "method": "mvc", "k": k, "points": n,
+            "cage_vertices": int(len(V)), "cage_faces": int(len(F)), "bind_s": seconds,
+            "peak_bytes": peak, "file_bytes": file_bytes, "timings": meta["timings"],
+            "deformation": q["deformation"]["error_rel"],
+            "truncated_reproduction": q["truncated"]["reproduction_rel"],
+            "stored_pou": q["stored"]["partition_of_unity"]["max"],
+            "stored_reproduction": q["stored"]["reproduction_rel"]["max"],
+            "min_weight": q["stored"]["min_weight"], "correction": q["correction"]}
+
+
 def in_subprocess(case):
     out = subprocess.run([sys.executable, __file__, "--case", json.dumps(case)],
                          capture_output=True, text=True, check=False)
@@ -105,8 +149,9 @@ def main():
         return
     cases = []
     if args.stream:
-        cases += [{"kind": "box", "method": "mvc", "points": args.stream, "k": 16},
-                  {"kind": "box", "method": "mvc", "points": args.stream // 10, "k": None}]
+        cases += [{"kind": "stream", "points": args.stream, "k": 16},
+                  {"kind": "box", "method": "mvc", "points": min(args.stream // 10, 30000),
+                   "k": None}]
     else:
         cases += [{"kind": "pair", "data": args.data, "pair": p, "method": m, "k": k}
                   for p in args.pairs for m in args.methods for k in [None, *args.ks]]
@@ -115,9 +160,15 @@ def main():
     print("|---|---|---|---|---|---|---|---|")
     results = []
     for case in cases:
-        r = in_subprocess(case)
+        r = (run_stream(case["points"], case["k"]) if case["kind"] == "stream"
+             else in_subprocess(case))
         results.append(r)
         print(row(r), flush=True)
+        if "timings" in r:
+            t = r["timings"]
+            print(f"  (command line {r['bind_s']:.1f} s: coordinates {t['coordinates_s']:.1f} s, "
+                  f"truncation and correction {t['correction_s']:.1f} s, report "
+                  f"{t['quality_s']:.1f} s; file {r['file_bytes'] / 2**30:.2f} GB)", flush=True)
     out = ROOT / "bench" / "results"
     out.mkdir(exist_ok=True)
     name = "sparse_stream.json" if args.stream else "sparse.json"
