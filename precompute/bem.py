@@ -39,8 +39,8 @@ is a matrix product with a single-layer matrix by quadrature, in closed form
 (``green.single_layer_3d``) only for the sub-faces of cage faces within ``NEAR`` sub-face
 lengths of the point. Linear data have no deviation and the deviations of the M weights
 sum to zero on every sub-face, so the quadrature leaves partition of unity and linear
-reproduction exact; it changes the weights by about 1e-4 (measured on the horse-sized
-case of ``bench/bem.py``).
+reproduction exact; it moves the weights by less than 2e-4 from the closed form of every
+sub-face (1.6e-4 on the horse-sized case of ``bench/bem.py``).
 
 2D: the single layer of the logarithm is not invertible when the polygon's logarithmic
 capacity is 1; the solve works on the polygon scaled to unit diameter (capacity below 1
@@ -79,7 +79,7 @@ SCRATCH_BYTES = 64 * 2**20  # per-chunk single-layer matrix (points x sub-faces)
 # centroid in units of the sub-face's longest edge: the centroid rule beyond FAR, a
 # degree-5 Gauss rule beyond MID, that rule on each of its 4 quarters within; the closed
 # form for every sub-face of a cage face within NEAR of the face.
-FAR, MID, NEAR = 3.0, 1.0, 0.25
+FAR, MID, NEAR = 2.5, 1.0, 0.25
 # Dunavant's 7-point rule, exact to degree 5: barycentric points and weights
 _G7_A = (0.059715871789770, 0.470142064105115)
 _G7_B = (0.797426985353087, 0.101286507323456)
@@ -346,9 +346,10 @@ def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
     del near
 
     W = np.empty((points.shape[0], flux.shape[1]))
+    buffer = np.empty((min(chunk, rows.size), n_sub))  # one allocation, not one per chunk
     for sl in iter_chunks(rows.size, chunk, progress):
         phi, psi = green_3d(X[sl], V, faces)
-        K = np.empty((sl.stop - sl.start, n_sub))
+        K = buffer[:sl.stop - sl.start]
         _far_single_layer(X[sl], centroid, weight, length, g7, w7, g28, w28, centre,
                           radius + FAR * longest, FAR, MID, K)
         for f, at, psi_f in closed:
