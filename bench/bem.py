@@ -20,8 +20,9 @@ Sections:
 Each solve runs in a fresh subprocess (after a tiny warm-up that loads numba's cached
 machine code), so its peak resident set is its own: "peak" is the high-water mark of the
 resident set during the call above its level before it, "output" the float64 N x M
-result. Walk-on-spheres columns: the largest |w - estimate| over the sampled points and
-cage vertices, the largest |w - estimate| / standard error (a weight no walk scored counts
+result, "CPU s" the user and system time of all its threads (steadier than the wall time
+on a shared machine). Walk-on-spheres columns: the largest |w - estimate| over the sampled
+points and cage vertices, the largest |w - estimate| / standard error (a weight no walk scored counts
 1 / walks as its standard error) and the root mean square of those ratios (about 1 when
 the difference is the estimator's noise alone).
 
@@ -177,7 +178,7 @@ def run_section(name, solves, data, idx, walks, reference=None, tmp=None):
 
 
 def _table(rows, with_ref):
-    head = (f"{'case':<11} {'solver':<9} {'points':>7} {'faces':>5} {'wall s':>7} "
+    head = (f"{'case':<11} {'solver':<9} {'points':>7} {'faces':>5} {'wall s':>7} {'CPU s':>7} "
             f"{'peak MiB':>8} {'out MiB':>7} {'PoU err':>8} {'repro err':>9} {'min w':>9} "
             f"{'|w-wos|':>8} {'max z':>6} {'rms z':>6}" + (f" {'|w-g128|':>9}" if with_ref
                                                            else ""))
@@ -185,7 +186,8 @@ def _table(rows, with_ref):
     for r in rows:
         label = f"{r['solver']} {'R' if r['solver'] == 'bem' else ''}{r['param']}"
         line = (f"{r['case']:<11} {label:<9} {r['points']:>7} {r['cage_faces']:>5} "
-                f"{r['wall_s']:>7.2f} {r['peak_above_mib']:>8.0f} {r['output_mib']:>7.1f} "
+                f"{r['wall_s']:>7.2f} {r['cpu_s']:>7.2f} {r['peak_above_mib']:>8.0f} "
+                f"{r['output_mib']:>7.1f} "
                 f"{r['pou_error']:>8.1e} {r['reproduction_error']:>9.1e} "
                 f"{r['min_weight']:>9.2e} {r['wos_max_diff']:>8.4f} {r['wos_max_z']:>6.2f} "
                 f"{r['wos_rms_z']:>6.2f}")
