@@ -54,7 +54,6 @@ import time
 
 import numpy as np
 import scipy.linalg
-from numba import njit, prange
 
 from precompute import memory
 from precompute.cage import point_triangle_closest
@@ -63,6 +62,7 @@ from precompute.checks import check_cage_3d, check_points, check_polygon
 from precompute.errors import InputError
 from precompute.green import green_2d, green_3d, single_layer_3d
 from precompute.harmonic import _outside_extension
+from precompute.jit import njit, prange
 from precompute.numerics import JIT
 from precompute.progress import iter_chunks
 
