@@ -4,14 +4,18 @@
     python bench/export.py --json out.json
 
 For each case and method the dense float64 weights are computed once; then for each K and
-each way of choosing the K (``plain``: the K largest renormalised; ``positive``: partition
-of unity and linear precision restored with non-negative weights) the skinned deformation
+each way of choosing the K (``plain``: the K largest renormalised; ``corrected``: partition
+of unity and linear precision restored by the nearest non-negative weights on the spread
+support; ``fitted``: the same identities, non-negative, fitted to a model of cage edits by
+``precompute.smoothfit``, what the export writes) the skinned deformation
 p + sum_K w_k (v'_k - v_k) is compared with the dense one, sum_M w_i v'_i, over the test
 edits of ``precompute.gltf.group_moves`` (the quarter of the cage's vertices at each end of
-each axis moved together by 5 % of the model's bounding-box diagonal, along each axis).
-Errors are relative to that diagonal: the largest over all points and edits, and the mean
-over points of each edit's error, averaged over the edits. Also: the time to choose the
-influences and the rows no non-negative K-subset reproduces.
+each axis moved together by 5 % of the model's bounding-box diagonal, along each axis) and,
+edits of another kind, those of ``precompute.gltf.smooth_moves`` (bends, waves and twists
+of the whole cage, no vertex moving more than 5 %). Errors are relative to that diagonal:
+the largest over all points and edits, and the mean over points of each edit's error,
+averaged over the edits. Also: the time to choose the influences, the rows no
+non-negative K-subset reproduces, and the load average (before the run, in the JSON after).
 
 Cases:
 - ``bumpy-41k``: the tests' procedural model, a stretched bumpy icosphere of 40,962
@@ -34,7 +38,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from precompute.bind import bind  # noqa: E402
-from precompute.gltf import group_moves, influence_error, skin_influences  # noqa: E402
+from precompute.gltf import (group_moves, influence_error, skin_influences,  # noqa: E402
+                             smooth_moves)
 from precompute.io import load_cage, load_mesh  # noqa: E402
 
 DATA = Path(os.environ.get("CAGEDEFORM_DATA", ROOT.parent / "shared" / "data"))
@@ -52,18 +57,23 @@ def cases():
         yield "giraffe", load_mesh(folder / "model.obj")[0], load_cage(folder / "cage.obj"), 64
 
 
-def measure(points, cage, dense, k, positive):
+CHOICES = {"plain": {"positive": False}, "corrected": {"fit": False}, "fitted": {}}
+
+
+def measure(points, cage, dense, k, choice):
     size = float(np.linalg.norm(np.ptp(points, axis=0)))
     start = time.perf_counter()
     index, value, unreproduced = skin_influences(dense, cage.vertices, points, k,
-                                                 positive=positive)
+                                                 **CHOICES[choice])
     elapsed = time.perf_counter() - start
-    errors = [influence_error(dense, index, value, points, cage.vertices, moved, size)
-              for moved in group_moves(cage.vertices, 0.05, size)]
-    return {"max": float(max(e.max() for e in errors)),
-            "mean": float(np.mean([e.mean() for e in errors])),
-            "choose_s": elapsed, "unreproduced": int(unreproduced.sum()),
-            "unreproduced_first": np.flatnonzero(unreproduced)[:10].tolist()}
+    row = {"choose_s": elapsed, "unreproduced": int(unreproduced.sum()),
+           "unreproduced_first": np.flatnonzero(unreproduced)[:10].tolist()}
+    for name, moves in (("group", group_moves), ("smooth", smooth_moves)):
+        errors = [influence_error(dense, index, value, points, cage.vertices, moved, size)
+                  for moved in moves(cage.vertices, 0.05, size)]
+        row[f"{name}_max"] = float(max(e.max() for e in errors))
+        row[f"{name}_mean"] = float(np.mean([e.mean() for e in errors]))
+    return row
 
 
 def main():
@@ -71,23 +81,25 @@ def main():
     parser.add_argument("--json", default=str(ROOT / "bench" / "results" / "export.json"))
     args = parser.parse_args()
     rows = []
+    print("load average %.2f %.2f %.2f" % os.getloadavg(), flush=True)
     for name, points, cage, grid in cases():
         for method in ("harmonic", "mvc"):
             w = bind(method, points, cage, grid=grid if method == "harmonic" else None,
                      dtype=np.float64)
             for k in KS:
-                for positive in (False, True):
+                for choice in CHOICES:
                     row = {"case": name, "points": len(points), "cage": len(cage.vertices),
-                           "method": method, "k": k,
-                           "choice": "positive" if positive else "plain",
-                           **measure(points, cage, w.vertex_weights, k, positive)}
+                           "method": method, "k": k, "choice": choice,
+                           **measure(points, cage, w.vertex_weights, k, choice)}
                     rows.append(row)
-                    print(f"{name:10} {method:8} K={k:2} {row['choice']:8} max "
-                          f"{row['max']:.2e} mean {row['mean']:.2e} unreproduced "
+                    print(f"{name:10} {method:8} K={k:2} {choice:9} group "
+                          f"{row['group_max']:.2e} / {row['group_mean']:.2e}  smooth "
+                          f"{row['smooth_max']:.2e} / {row['smooth_mean']:.2e}  unreproduced "
                           f"{row['unreproduced']} ({row['choose_s']:.2f} s)", flush=True)
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"machine": platform.platform(), "rows": rows}, indent=1))
+    out.write_text(json.dumps({"machine": platform.platform(), "load": os.getloadavg(),
+                               "rows": rows}, indent=1))
     print(f"wrote {out}")
 
 

@@ -248,6 +248,28 @@ def _nnls(A, b, x, passive, ws, c, k, score, warm):
 
 
 @njit(**JIT)
+def _step_towards(x, z, free, k):
+    """Move the free entries of ``x`` (k,) towards ``z`` as far as ``x >= 0`` allows (the
+    step of an active-set method); the entry that reaches its bound becomes 0 and leaves
+    ``free``. Returns its index, -1 where ``z`` itself was reached."""
+    step = 1.0
+    block = -1
+    for j in range(k):
+        if free[j] and z[j] < 0.0:
+            t = x[j] / (x[j] - z[j])
+            if t < step:
+                step = t
+                block = j
+    for j in range(k):
+        if free[j]:
+            x[j] += step * (z[j] - x[j])
+    if block >= 0:
+        x[block] = 0.0
+        free[block] = False
+    return block
+
+
+@njit(**JIT)
 def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
     """Nearest ``x >= 0`` to ``w`` with ``A x = b`` (primal active set from a feasible
     start). Returns False, leaving ``x`` as the non-negative least-squares fit of the
@@ -286,20 +308,7 @@ def _positive(A, b, w, x, free, xs, lam, ws, c, k, tol):
     # x is feasible; walk towards w keeping x >= 0 and A x = b
     for _ in range(4 * k + 10):
         _project(A, b, w, free, xs, lam, ws, c, k)
-        step = 1.0
-        block = -1
-        for j in range(k):
-            if free[j] and xs[j] < 0.0:
-                t = x[j] / (x[j] - xs[j])
-                if t < step:
-                    step = t
-                    block = j
-        for j in range(k):
-            if free[j]:
-                x[j] += step * (xs[j] - x[j])
-        if block >= 0:
-            x[block] = 0.0
-            free[block] = False
+        if _step_towards(x, xs, free, k) >= 0:
             continue
         # the minimum on this face: release the bound with the most negative multiplier
         worst = -1e-14

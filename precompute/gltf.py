@@ -40,6 +40,7 @@ __all__ = [
     "influence_error",
     "plain_influences",
     "skin_influences",
+    "smooth_moves",
 ]
 
 DEFAULT_INFLUENCES = 8
@@ -132,7 +133,7 @@ def plain_influences(dense: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.ndarray,
-                    k: int, *, positive: bool = True
+                    k: int, *, positive: bool = True, fit: bool = True
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The K influences per point a glTF skin stores: non-negative, summing to 1.
 
@@ -143,15 +144,17 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
     points : (N, dim) float64, the rest positions
     k : int, influences per point (at most M are kept)
     positive : bool
-        True: a support of K vertices with partition of unity and linear precision
-        restored by the nearest non-negative weights (``precompute.correction``), so
-        affine motions of the whole cage stay exact; False: the K largest renormalised
-        (``plain_influences``). The support is the largest weights but for ``k // 8``
+        True: K non-negative weights with partition of unity and linear precision
+        exact, so affine motions of the whole cage stay exact, fitted to reproduce
+        edits of the cage as the dense weights do
+        (``precompute.smoothfit``); False: the K largest renormalised
+        (``plain_influences``). The fit starts from the largest weights but for ``k // 8``
         (at least one) vertices that stand for where the rest of the weight lies
-        (``spread_support``): where the largest weights sit on one side of the point, the
-        correction then moves less weight across the cage. Rows whose spread support's
-        hull misses the point take ``top_k``'s (the largest weights, re-supported by
-        vertices whose hull holds the point).
+        (``spread_support``), corrected to the nearest non-negative weights
+        (``precompute.correction``; rows whose hull misses the point take ``top_k``'s
+        support), and swaps support vertices where that lowers the expected error.
+    fit : bool, with ``positive``: False keeps the corrected start (no fit), for
+        comparison
 
     Returns
     -------
@@ -173,6 +176,7 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
         index, value = plain_influences(dense, k)
         return index, value, np.zeros(len(dense), bool)
     from .correction import correct, spread_support, top_k
+    from .smoothfit import smooth_fit
 
     V = np.asarray(cage_vertices, np.float64)
     points = np.asarray(points, np.float64)
@@ -183,6 +187,9 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
     if missed.any():
         index[missed], value[missed], unreproduced[missed] = top_k(
             dense[missed], V, points[missed], k, positive=True)
+    if fit:
+        # a row with no exact start keeps the nearest non-negative weights it has
+        index, value = smooth_fit(index, value, dense, V, points, skip=unreproduced)
     return index, value, unreproduced
 
 
@@ -224,6 +231,61 @@ def group_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
                 moved = cage_vertices.copy()
                 moved[group, direction] += (sign if direction == axis else 1.0) * fraction * size
                 moves.append(moved)
+    return moves
+
+
+def smooth_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
+                 size: float | None = None) -> list[np.ndarray]:
+    """Smooth non-affine test deformations of the whole cage: bends, waves and twists.
+
+    With ``t_a`` a vertex's coordinate along axis ``a`` scaled to [-1, 1] over the cage:
+    for each pair of axes ``a != b`` a bend (vertices move along ``b`` by
+    ``fraction * size * t_a^2``) and a wave (by ``fraction * size * sin(pi t_a)``); in 3D
+    also a twist about each axis (the cross-section turned about the cage's centre line
+    by an angle proportional to ``t_a``, no vertex moving more than ``fraction * size``).
+    Edits unlike ``group_moves``, to check that what is fitted to one holds for others.
+
+    Parameters
+    ----------
+    cage_vertices : (M, dim) float64
+    fraction : float
+    size : float, optional; as in ``group_moves``
+
+    Returns
+    -------
+    list of (M, dim) float64 deformed cages, ``2 dim (dim - 1)`` (+ 3 twists in 3D)
+
+    Examples
+    --------
+    >>> moves = smooth_moves(np.array([[0., 0], [1, 0], [1, 1], [0, 1]]))
+    >>> len(moves), round(float(np.abs(moves[0][:, 1] - [0., 0, 1, 1]).max()), 4)
+    (4, 0.0707)
+    """
+    V = np.asarray(cage_vertices, dtype=np.float64)
+    dim = V.shape[1]
+    if size is None:
+        size = float(np.linalg.norm(np.ptp(V, axis=0))) or 1.0
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    centre = (lo + hi) / 2
+    t = (V - centre) / np.where(hi > lo, (hi - lo) / 2, 1.0)
+    amplitude = fraction * size
+    moves = []
+    for a in range(dim):
+        for b in range(dim):
+            if b != a:
+                for profile in (t[:, a] ** 2, np.sin(np.pi * t[:, a])):
+                    moved = V.copy()
+                    moved[:, b] += amplitude * profile
+                    moves.append(moved)
+    if dim == 3:
+        for a in range(3):
+            b, c = [i for i in range(3) if i != a]
+            y, z = V[:, b] - centre[b], V[:, c] - centre[c]
+            angle = amplitude / (float(np.hypot(y, z).max()) or 1.0) * t[:, a]
+            moved = V.copy()
+            moved[:, b] = centre[b] + np.cos(angle) * y - np.sin(angle) * z
+            moved[:, c] = centre[c] + np.sin(angle) * y + np.cos(angle) * z
+            moves.append(moved)
     return moves
 
 

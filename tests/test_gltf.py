@@ -15,7 +15,7 @@ from precompute.bind import bind
 from precompute.cli import main
 from precompute.deform import deform
 from precompute.errors import InputError
-from precompute.gltf import export_gltf, group_moves, image_plane, plain_influences
+from precompute.gltf import export_gltf, group_moves, image_plane, plain_influences, smooth_moves
 from precompute.io import Cage, load_weights, save_weights
 
 NODE_MODULES = ROOT / ".venv" / "node" / "node_modules"
@@ -288,3 +288,17 @@ def test_plain_influences_keep_the_largest_weights():
     index, value = plain_influences(dense, 2)
     assert [sorted(r) for r in index.tolist()] == [[0, 2], [2, 3]]
     np.testing.assert_allclose(np.sort(value, axis=1), [[1 / 3, 2 / 3], [3 / 7, 4 / 7]])
+
+
+def test_smooth_moves_are_bounded_non_affine_edits():
+    V = np.random.default_rng(5).uniform(-1, 1, (30, 3)) * [2.0, 1.0, 0.5]
+    size = _diag(V)
+    moves = smooth_moves(V, 0.05, size)
+    assert len(moves) == 15 and len(smooth_moves(V[:, :2], 0.05)) == 4
+    X = np.hstack([V, np.ones((len(V), 1))])
+    for moved in moves:
+        shift = np.linalg.norm(moved - V, axis=1)
+        assert shift.max() <= 0.05 * size * (1 + 1e-12)
+        # what no affine map of the rest cage reaches
+        residual = moved - X @ np.linalg.lstsq(X, moved, rcond=None)[0]
+        assert np.abs(residual).max() > 1e-3 * size
