@@ -92,7 +92,9 @@ def cage_problems(vertices, faces):
         problems.append(f"it is inconsistently oriented: {len(flipped)} edge(s) where two faces "
                         f"disagree (first: vertices {flipped[0][0]}-{flipped[0][1]}); make all "
                         "faces wind the same way")
-    unused = np.setdiff1d(np.arange(len(vertices)), faces.reshape(-1))
+    used = np.zeros(len(vertices), bool)
+    used[faces.reshape(-1)] = True
+    unused = np.flatnonzero(~used)
     if len(unused):
         problems.append(f"{len(unused)} vertex(es) used by no face (first: {unused[0]})")
     return problems
@@ -514,7 +516,7 @@ def connected_components(n_vertices, faces):
                 break
             new = root
         if np.array_equal(new, label):
-            return len(np.unique(label[faces[:, 0]]))
+            return int(np.count_nonzero(np.bincount(label[faces[:, 0]])))
         label = new
 
 

@@ -7,6 +7,7 @@ short. Writers keep float64: OBJ and OFF with 17 significant digits, PLY as bina
 Other formats (STL, glTF, ...) go through trimesh, imported only when one is read.
 """
 import re
+import warnings
 
 import numpy as np
 
@@ -35,9 +36,9 @@ def read_mesh(path):
     """
     suffix = path.suffix.lower()
     if suffix == ".obj":
-        vertices, faces = _read_obj(path, _text(path))
+        vertices, faces = _read_obj(path, path.read_bytes())
     elif suffix == ".off":
-        vertices, faces = _read_off(path, _text(path))
+        vertices, faces = _read_off(path, _text(path, path.read_bytes()))
     elif suffix == ".ply":
         vertices, faces = _read_ply(path, path.read_bytes())
     else:
@@ -83,10 +84,9 @@ def write_mesh(path, vertices, faces):
 # ------------------------------------------------------------------------------- reading
 
 
-def _text(path):
-    """The file as text: BOMs removed, UTF-16 decoded; anything else read byte for byte,
-    since only the ASCII numbers and keywords matter."""
-    data = path.read_bytes()
+def _text(path, data):
+    """A file's bytes as text: BOMs removed, UTF-16 decoded; anything else read byte for
+    byte, since only the ASCII numbers and keywords matter."""
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     elif data[:2] in (b"\xff\xfe", b"\xfe\xff"):
@@ -111,16 +111,16 @@ def _fan(poly):
     return [(poly[0], poly[i], poly[i + 1]) for i in range(1, len(poly) - 1)]
 
 
-_SLASHED = re.compile(r"/[^ ]*")
+def _read_obj(path, data):
+    """Vertices and faces of an OBJ (its bytes): ``v`` lines (the first three numbers),
+    ``f`` lines (the vertex number before any ``/``, negative ones counting back); the rest
+    ignored."""
+    fast = None if data[:2] in (b"\xff\xfe", b"\xfe\xff") else _read_obj_fast(data)
+    return fast if fast is not None else _read_obj_lines(path, _text(path, data))
 
 
-
-def _read_obj(path, text):
-    """Vertices and faces of an OBJ: ``v`` lines (the first three numbers), ``f`` lines
-    (the vertex number before any ``/``, negative ones counting back); the rest ignored."""
-    fast = _read_obj_fast(text)
-    if fast is not None:
-        return fast
+def _read_obj_lines(path, text):
+    """``_read_obj`` line by line: every file, and the errors that name the line."""
     v_lines, f_lines, f_seen, f_no = [], [], [], []
     for line_no, line in enumerate(text.splitlines(), 1):
         head = line[:2]
@@ -138,36 +138,175 @@ def _read_obj(path, text):
     return _obj_vertices(path, v_lines), _obj_faces(path, f_lines, f_seen, f_no, len(v_lines))
 
 
-def _read_obj_fast(text):
-    """The common OBJ (``v x y z`` lines, triangle ``f`` lines with positive numbers, no
-    comments after data) parsed in bulk; None for anything else, which the line-by-line
-    reader handles and explains."""
-    # a tab after the keyword or an indented line: read line by line
-    if any(mark in text for mark in ("v\t", "f\t", "\n ", "\n\t")) or text[:1] in " \t":
+# bytes that Python's str.splitlines or str.split (of the file read as latin-1) take as a
+# line break or a space besides "\t\n\r ": a file with any of them is read line by line
+_ODD_SPACE = (b"\x0b", b"\x0c", b"\x1c", b"\x1d", b"\x1e", b"\x1f", b"\x85", b"\xa0")
+
+
+def _byte_set(chars):
+    table = np.zeros(256, bool)
+    table[list(chars)] = True
+    return table
+
+
+_FLOAT_MARK = _byte_set(b"+-.eE")  # what a number holds besides digits
+_INT_MARK = _byte_set(b"+-")
+_DIGIT = _byte_set(b"0123456789")
+
+
+def _read_obj_fast(data):
+    """``_read_obj`` in bulk, with numpy over the file's bytes: every OBJ whose numbers are
+    plain decimals (comments, ``vt``/``vn``/``o``/``g`` lines, ``v/vt/vn`` entries,
+    negative numbers, polygons, tabs and CRLF included). None for anything it does not
+    read exactly as the line-by-line reader would (which then reads it, or names the error).
+
+    Returns
+    -------
+    vertices : (N, 3) float64 or None
+    faces : (F, 3) int64
+    """
+    if any(odd in data for odd in _ODD_SPACE):
         return None
-    lines = text.splitlines()
-    v_lines = [line for line in lines if line[:2] == "v "]
-    f_lines = [line for line in lines if line[:2] == "f "]
-    numbers = " ".join(v_lines)
-    entries = " ".join(f_lines)
-    if any(c in entries for c in "#-.") or "#" in numbers:
+    if b"\r" in data and data.count(b"\r") != data.count(b"\r\n"):
         return None
-    if "/" in entries:
-        entries = _SLASHED.sub("", entries)
-    tokens = entries.split()
-    # all triangles: every fourth token is an "f", and no other
-    if len(tokens) != 4 * len(f_lines) or tokens[::4].count("f") != tokens.count("f"):
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    b = np.frombuffer(b"\n" + data + b"\n", np.uint8)  # every token has space on both sides
+    space = b <= ord(" ")
+    # the other control bytes are no space to the line reader
+    if np.count_nonzero(space) != sum(data.count(c) for c in (b" ", b"\n", b"\t", b"\r")) + 2:
         return None
-    try:
-        vertices = np.fromstring(numbers.replace("v ", " "), sep=" ")
-        idx = np.fromstring(entries.replace("f ", " "), dtype=np.int64, sep=" ")
-    except ValueError:  # a token that is not a number
+    if b"#" in data:  # a comment runs from a line's first "#" to its end
+        newlines = np.flatnonzero(b == ord("\n"))
+        hashes = np.flatnonzero(b == ord("#"))
+        line = np.searchsorted(newlines, hashes)
+        first = np.r_[True, line[1:] != line[:-1]]
+        comment = np.zeros(b.size, bool)
+        _mark(comment, hashes[first], newlines[line[first]])
+        b = np.where(comment, np.uint8(ord(" ")), b)
+        space |= comment
+    # tokens: runs of bytes that are not space, [starts, ends)
+    edges = np.flatnonzero(space[1:] != space[:-1]) + 1
+    starts, ends = edges[::2], edges[1::2]
+    if not starts.size:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    if b"\n " in data or b"\n\t" in data or data[:1] in (b" ", b"\t"):
+        token_line = np.searchsorted(np.flatnonzero(b == ord("\n")), starts)
+        heads = np.flatnonzero(np.r_[True, token_line[1:] != token_line[:-1]])
+    else:  # each line's first token follows its newline
+        heads = np.flatnonzero(b[starts - 1] == ord("\n"))
+    counts = np.diff(np.append(heads, len(starts)))  # tokens of each line with any
+    word = np.where(ends[heads] - starts[heads] == 1, b[starts[heads]], 0)
+    is_v, is_f = word == ord("v"), word == ord("f")
+    n = int(is_v.sum())
+    if (counts[is_v] < 4).any() or (counts[is_f] < 4).any():
         return None
-    if vertices.size != 3 * len(v_lines) or idx.size != 3 * len(f_lines):
+    # the first three numbers of each v line, in file order
+    v_tokens = (heads[is_v, None] + np.arange(1, 4)).ravel()
+    vertices = _parse(b, starts, ends, ends, v_tokens, _FLOAT_MARK, np.float64)
+    if vertices is None:
         return None
-    if idx.size and (idx.min() < 1 or idx.max() > len(v_lines)):
+    # every entry of each f line, up to its first "/"
+    k = counts[is_f] - 1
+    line_start = np.cumsum(k) - k  # each f line's first entry
+    f_tokens = np.repeat(heads[is_f] + 1 - line_start, k) + np.arange(k.sum())
+    cuts = ends
+    if f_tokens.size and b"/" in data:
+        lo, hi = starts[f_tokens[0]], ends[f_tokens[-1]]
+        slashes = lo + np.flatnonzero(b[lo:hi] == ord("/"))
+        token = np.searchsorted(starts, slashes, side="right") - 1  # the token each is in
+        first = np.ones(slashes.size, bool)
+        first[1:] = token[1:] != token[:-1]
+        cuts = ends.copy()
+        cuts[token[first]] = slashes[first]
+    if (cuts[f_tokens] - starts[f_tokens] > 18).any():  # past int64: the line reader
         return None
-    return vertices.reshape(-1, 3), idx.reshape(-1, 3) - 1
+    idx = _parse(b, starts, ends, cuts, f_tokens, _INT_MARK, np.int64)
+    if idx is None:
+        return None
+    # OBJ numbers vertices from 1; negative numbers count back from the last one read
+    before = np.repeat(np.cumsum(is_v)[is_f], k)
+    if ((idx == 0) | (idx > n) | (idx < -before)).any():
+        return None
+    idx = np.where(idx > 0, idx - 1, before + idx)
+    if (k == 3).all():
+        return vertices.reshape(-1, 3), idx.reshape(-1, 3)
+    # fan triangles (0, j, j + 1) of each polygon, in file order
+    fans = k - 2
+    corner = np.repeat(line_start, fans)
+    j = np.arange(fans.sum()) - np.repeat(np.cumsum(fans) - fans, fans) + 1
+    faces = np.stack([idx[corner], idx[corner + j], idx[corner + j + 1]], axis=1)
+    return vertices.reshape(-1, 3), faces
+
+
+def _mark(flags, starts, ends):
+    """Set ``flags[starts[i]:ends[i]]`` (bool) for disjoint, increasing, non-empty ranges."""
+    step = np.zeros(flags.size + 1, np.int8)
+    step[starts] = 1
+    step[ends] = -1
+    flags |= np.cumsum(step[:-1], dtype=np.int8).view(bool)
+
+
+def _parse(b, starts, ends, cuts, tokens, allowed, dtype):
+    """The numbers of the tokens ``tokens`` (increasing) of ``b``, each its bytes
+    ``[starts[t], cuts[t])`` (``cuts <= ends``, the token's end), in order; None where one
+    is not a number as Python's ``int`` (``dtype`` int64) or ``float`` (float64) reads it,
+    in the forms ``_well_formed`` accepts (``allowed``: the bytes besides digits a number
+    may hold)."""
+    if not tokens.size:
+        return np.zeros(0, dtype)
+    if (cuts[tokens] == starts[tokens]).any():  # "/2": an entry without a number
+        return None
+    first, last = tokens[0], tokens[-1]
+    at = starts[first] - 1  # a space before the first number, one after the last
+    text = b[at:ends[last] + 1].copy()
+    # blank what lies between the numbers: the other tokens, what follows a cut
+    blank_from = starts[first:last + 1].copy()
+    blank_from[tokens - first] = cuts[tokens]
+    blank_to = ends[first:last + 1]
+    some = blank_from < blank_to
+    blank_from, blank_to = blank_from[some] - at, blank_to[some] - at
+    if (blank_to - blank_from == 1).all():  # one-byte tokens only: the keywords
+        text[blank_from] = ord(" ")
+    else:
+        gaps = np.zeros(text.size, bool)
+        _mark(gaps, blank_from, blank_to)
+        text[gaps] = ord(" ")
+    marks = np.flatnonzero((text > ord("9")) | ((text < ord("0")) & (text > ord(" "))))
+    if not allowed[text[marks]].all() or not _well_formed(text, marks):
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns when a number does not parse
+        try:
+            numbers = np.fromstring(text.tobytes(), dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+    return numbers if numbers.size == tokens.size else None
+
+
+def _well_formed(text, marks):
+    """Whether the bytes at ``marks`` (among ``+-.eE``) of the space-separated numbers in
+    ``text`` (bytes, space first and last) sit as in
+    ``[+-]?(digits[.[digits]]|.digits)([eE][+-]?digits)?``: numpy's parser reads some
+    other forms as numbers (``"1 - 2"`` as 1 and -2), and the caller's count of the numbers
+    refuses the rest (``"1.2.3"`` reads as two)."""
+    if not marks.size:
+        return True
+    kind, before, after = text[marks], text[marks - 1], text[marks + 1]
+    digit_after = _DIGIT[after]
+    at_start = before <= ord(" ")
+    sign = (kind == ord("+")) | (kind == ord("-"))
+    point = kind == ord(".")
+    # a sign opens the number (digits or ".digits" follow) or its exponent (digits follow)
+    ok_sign = ((at_start & (digit_after | (after == ord("."))))
+               | (((before == ord("e")) | (before == ord("E"))) & digit_after))
+    # a point has a digit beside it
+    ok_point = digit_after | _DIGIT[before]
+    # an exponent follows a digit or "digit." and leads to digits, signed or not
+    signed = (((after == ord("+")) | (after == ord("-")))
+              & _DIGIT[text[np.minimum(marks + 2, text.size - 1)]])
+    ok_exp = (_DIGIT[before] | (before == ord("."))) & (digit_after | signed)
+    return bool(np.where(sign, ok_sign, np.where(point, ok_point, ok_exp)).all())
 
 
 def _obj_vertices(path, lines):
@@ -213,7 +352,11 @@ def _obj_faces(path, lines, seen, line_nos, n):
         try:
             idx = np.array([rows[i] for i in sel], dtype=np.int64)
         except (ValueError, OverflowError):
-            bad = next(i for i in sel if not all(_is_int(t) for t in rows[i]))
+            bad = next((i for i in sel if not all(_is_int(t) for t in rows[i])), None)
+            if bad is None:  # a number past int64
+                big = next((i, t) for i in sel for t in rows[i] if abs(int(t)) > n)
+                raise InputError(f"{path}: line {line_nos[big[0]]}: face refers to vertex "
+                                 f"{big[1]} but the file has {n} vertices") from None
             raise InputError(f"{path}: line {line_nos[bad]}: face entry "
                              f"{next(t for t in rows[bad] if not _is_int(t))!r} is not a "
                              "vertex number") from None

@@ -1,5 +1,8 @@
 """The OBJ, OFF and PLY readers and writers: exact float64, every vertex in file order,
-header counts honoured; files written by trimesh read back the same."""
+header counts honoured; files written by trimesh read back the same; the OBJ reader in
+bulk reads every file it takes exactly as the line-by-line reader does."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -7,6 +10,7 @@ import trimesh
 from precompute import io
 from precompute.cagegen import box_cage
 from precompute.errors import InputError
+from cases import DATA_DIR
 
 
 @pytest.fixture
@@ -131,3 +135,126 @@ def test_stl_goes_through_trimesh(tmp_path, mesh):
     # STL stores float32 triangles; trimesh merges their corners on reading
     assert len(got_f) == len(f)
     np.testing.assert_allclose(got_v[got_f], v[f], rtol=1e-6)
+
+
+# ----------------------------------------------------------- the OBJ reader in bulk
+
+
+def _obj_both(data):
+    """The bulk reader's result (or None) and the line reader's (or its error's text)."""
+    from precompute import meshfiles
+
+    path = Path("m.obj")
+    try:
+        lines = meshfiles._read_obj_lines(path, meshfiles._text(path, data))
+    except InputError as err:
+        lines = str(err)
+    return meshfiles._read_obj_fast(data), lines
+
+
+def _assert_identical(got, want):
+    assert got[0].dtype == want[0].dtype == np.float64 and got[0].shape == want[0].shape
+    assert got[0].tobytes() == want[0].tobytes()  # bit for bit, -0.0 included
+    assert got[1].dtype == want[1].dtype == np.int64
+    np.testing.assert_array_equal(got[1], want[1])
+    assert got[1].shape == want[1].shape
+
+
+_TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+
+
+@pytest.mark.parametrize("text", [
+    _TRI + "f 1 2 3\n",
+    "v\t0 0 0\r\nv 1\t0 0\r\n  v 0 1 0  \r\n\tf 1 2 3\r\n",  # tabs, indents, CRLF
+    "# made by hand\nv 0 0 0 # a corner\nv 1 0 0#x\nv 0 1 0\nf 1 2 3 # one\n#f 3 2 1\n",
+    _TRI + "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\nf 1//1 2//1 3//1\nf 3/1 2/1 1/1\n",
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\nv 2 2 2\nf -1 1 2 3 4\n",
+    "v 0 0 0 1 0 0\nv 1 0 0 0.5 0.5 0.5\nv 0 1 0 1\nf 1 2 3\n",  # colours, w
+    "v 1e-3 -1.5E+2 .5\nv 5. +2 -0.0\nv 0.10000000000000001 1.7976931348623157e308 4.9e-324\n"
+    "f +1 2 3\n",
+    "o thing\ng part\ns off\nusemtl a/b\n" + _TRI + "\n\n   \nf 3 2 1\nl 1 2\n",
+    "", "# nothing\n", "v 1 2 3", _TRI + "f 1 2 3",  # no newline at the end
+])
+def test_obj_variants_read_in_bulk_exactly_as_line_by_line(text):
+    fast, lines = _obj_both(text.encode())
+    assert fast is not None
+    _assert_identical(fast, lines)
+
+
+def _random_obj(rng):
+    """An OBJ text mixing every form the readers accept, valid throughout."""
+    n = int(rng.integers(3, 30))
+
+    def number():
+        x = float(rng.normal() * 10.0 ** rng.integers(-12, 12))
+        return rng.choice([repr(x), f"{x:.6f}", f"{x:g}", f"{x:.3E}", str(int(x)),
+                           f"+{abs(x)!r}", f"{abs(x) % 1:.4f}"[1:], f"{int(abs(x))}.",
+                           "-0.0", "0"])
+
+    lines, seen = [], 0
+    while seen < n or rng.random() < 0.7:
+        r = rng.random()
+        if seen < n and r < 0.45:
+            extra = [number() for _ in range(rng.choice([0, 0, 1, 3]))]
+            lines.append(" ".join(["v", number(), number(), number(), *extra]))
+            seen += 1
+        elif seen >= 3 and r < 0.8:
+            corners = rng.integers(1, n + 1, rng.integers(3, 7))
+            entries = []
+            for c in corners:
+                c = int(c)
+                if c <= seen and rng.random() < 0.3:
+                    c -= seen + 1  # the same vertex, counted back
+                entries.append(str(c) + rng.choice(["", "/1", "//2", "/3/4", "/"]))
+            lines.append("f " + " ".join(entries))
+        else:
+            lines.append(str(rng.choice(["vt 0.5 0.25", "vn 0 0 1", "o a", "g b c", "s 1",
+                                         "usemtl m/x", "# v 1 2 3", "", "   ", "l 1 2"])))
+        if rng.random() < 0.1:
+            lines[-1] += " # note"
+        if rng.random() < 0.1:
+            lines[-1] = lines[-1].replace(" ", "\t", 1)
+        if rng.random() < 0.05:
+            lines[-1] = "  " + lines[-1]
+    return ("\r\n" if rng.random() < 0.2 else "\n").join(lines) + "\n"
+
+
+def test_random_obj_files_read_in_bulk_exactly_as_line_by_line():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        text = _random_obj(rng)
+        fast, lines = _obj_both(text.encode())
+        assert fast is not None, text
+        _assert_identical(fast, lines)
+
+
+@pytest.mark.parametrize("text", [
+    "v 1.2.3 0 0\n", "v 1-2 0 0\n", "v - 2 0 0\n", "v 1e 0 0\n", "v e5 0 0\n",
+    "v . 0 0\n", "v +-1 0 0\n", "v 1 2\n", "v 1_0 0 0\n", "v nan 0 0\n", "v inf 1 2\n",
+    "v 1 2 3\x0c\n", "v 1 2 3\rv 4 5 6\n", "v 1 2 3\x00\n",
+    "f 1-2 - 3\n", "f 1 2\n", "f /2/3 1 2\n", "f 1 0 2\n", "f 1 2 9\n", "f -5 1 2\n",
+    "f 1 a 2\n", "f 1 99999999999999999999 2\n", "f 1.0 2 3\n",
+])
+def test_the_bulk_reader_leaves_the_rest_to_the_line_reader(tmp_path, text):
+    from precompute import meshfiles
+
+    path = tmp_path / "m.obj"
+    path.write_bytes((_TRI + text).encode("latin-1"))
+    fast, lines = _obj_both(path.read_bytes())
+    assert fast is None
+    if isinstance(lines, str):  # the line reader's error, as the command prints it
+        with pytest.raises(InputError) as err:
+            meshfiles.read_mesh(path)
+        assert str(err.value).split(": ", 1)[1] == lines.split(": ", 1)[1]
+    else:
+        _assert_identical(meshfiles.read_mesh(path), lines)
+
+
+@pytest.mark.skipif(DATA_DIR is None, reason="no test data folder given")
+def test_data_objs_read_in_bulk_exactly_as_line_by_line():
+    objs = sorted(DATA_DIR.rglob("*.obj"))
+    assert objs
+    for path in objs:
+        fast, lines = _obj_both(path.read_bytes())
+        assert fast is not None, path
+        _assert_identical(fast, lines)
