@@ -13,6 +13,7 @@ are the vertices of a regular grid over the image (``--grid`` cells on the longe
 """
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -28,6 +29,9 @@ SUGGESTED_K = 16  # the --sparse K a refusal for memory proposes
 # point-(cage vertex + face) pairs up to which `weights` runs serially from the ahead-of-time
 # kernels: about a second of one core, under numba's own start-up (README, start-up)
 SERIAL_WORK = 25_000_000
+# a harmonic grid solve's share of that per grid node and cage vertex: its block CG takes
+# some tens of V-cycle and matrix sweeps (a 16-cell grid runs serially, a 32-cell one not)
+HARMONIC_NODE_WORK = 25
 
 EPILOG = """examples:
   cage-precompute weights assets/demo/model.obj assets/demo/cage.obj -m green -o W.npz
@@ -352,7 +356,7 @@ def cmd_weights(args):
         raise InputError(f"{args.cage}: the model {args.model} is {kind}, so the cage must be "
                          f"{want}")
     # a small bind runs the serial ahead-of-time kernels: loading numba would take longer
-    jit.serial(len(points) * (len(cage.vertices) + len(cage.cage_faces)) <= SERIAL_WORK)
+    jit.serial(_work(args, points, cage) <= SERIAL_WORK)
     if not args.quiet:
         from .kernelcache import compile_notice
 
@@ -423,6 +427,20 @@ def cmd_weights(args):
               f"{args.cage}; their weights extrapolate (enlarge the cage to enclose them)",
               file=sys.stderr)
     return 0
+
+
+def _work(args, points, cage):
+    """About how much a bind computes, in point-(cage vertex + face) pairs: those, and for a
+    harmonic grid solve ``HARMONIC_NODE_WORK`` per grid node and cage vertex."""
+    work = len(points) * (len(cage.vertices) + len(cage.cage_faces))
+    if args.method == "harmonic" and args.solver != "bem":
+        from .harmonic import DEFAULT_GRID, DEFAULT_GRID_2D, harmonic_grid_shape
+
+        cells = DEFAULT_GRID_2D if points.shape[1] == 2 else args.grid or DEFAULT_GRID
+        if cells >= 4:  # a coarser grid is refused by the bind
+            nodes = math.prod(harmonic_grid_shape(cage.vertices, cells))
+            work += HARMONIC_NODE_WORK * nodes * len(cage.vertices)
+    return work
 
 
 def _is_2d(model):

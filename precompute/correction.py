@@ -475,7 +475,7 @@ def _correct_row(cand, cval, dense, VT, k, V, P, off, row, scale, positive, tol,
     return bad
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, aot=True, **JIT)
 def _kernel(cand, cval, k, V, P, off, scale, positive, tol, blocks, out_idx, out_val, failed):
     """``_correct_row`` of every row on its given support (no re-supporting)."""
     n, n_cand = cand.shape

@@ -78,7 +78,7 @@ def _triangle_lines(Q, a, b, c, shape, strides, write, offset, line, pos, lam):
     return count
 
 
-@njit(parallel=True, fastmath=False, cache=True)
+@njit(parallel=True, fastmath=False, cache=True, aot=True)
 def _crossings_3d(Q, F, shape, strides):
     n = F.shape[0]
     counts = np.zeros(n + 1, np.int64)
@@ -102,7 +102,7 @@ def _crossings_3d(Q, F, shape, strides):
     return line, pos, lam, face
 
 
-@njit(fastmath=False, cache=True)
+@njit(fastmath=False, cache=True, aot=True)
 def _crossings_2d(Q, shape, strides):
     """Crossings of the grid lines with the polygon's edges (edge j joins j and j + 1)."""
     m = Q.shape[0]

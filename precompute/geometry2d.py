@@ -84,7 +84,7 @@ def _edges_meet(p, q, i, j):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, aot=True)
 def _sweep_crossings(p, q, order, xmin, xmax, ymin, ymax, keep):
     """Crossing pairs by a sweep over edges sorted by their left end: each edge is tested
     only against the edges that start before it ends. O(m log m + candidates) time and

@@ -36,7 +36,7 @@ def _csr(M):
     return M.indptr.astype(np.int64), M.indices.astype(np.int64), M.data
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _spmm(indptr, indices, data, X, Y, accumulate):
     """Y = A X, or Y += A X when ``accumulate``."""
     m = X.shape[1]
@@ -51,7 +51,7 @@ def _spmm(indptr, indices, data, X, Y, accumulate):
                 Y[i, c] += a * X[j, c]
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _neg_spmm(indptr, indices, data, X, Y):
     """Y = -A X."""
     m = X.shape[1]
@@ -76,7 +76,7 @@ def _subtract_row(indptr, indices, data, i, X, acc):
             acc[c] -= a * X[j, c]
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _gs_forward_from_zero(lp, lx, ld, inv_diag, X, B):
     """X = one forward Gauss-Seidel sweep from X = 0 (only the strictly lower part is read)."""
     n, m = X.shape
@@ -90,7 +90,7 @@ def _gs_forward_from_zero(lp, lx, ld, inv_diag, X, B):
             X[i, c] = acc[c] * d
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _gs_backward(lp, lx, ld, up, ux, ud, inv_diag, X, B):
     """One backward Gauss-Seidel sweep on X (strictly lower and upper parts given apart)."""
     n, m = X.shape
@@ -106,7 +106,7 @@ def _gs_backward(lp, lx, ld, up, ux, ud, inv_diag, X, B):
             X[i, c] = acc[c] * d
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _column_dots(X, Y, out):
     """out[c] = sum_i X[i, c] * Y[i, c]."""
     n, m = X.shape
@@ -116,7 +116,7 @@ def _column_dots(X, Y, out):
             out[c] += X[i, c] * Y[i, c]
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _spmm_dots(indptr, indices, data, X, Y, out):
     """Y = A X and out[c] = sum_i X[i, c] * Y[i, c], in one pass."""
     n, m = X.shape
@@ -134,7 +134,7 @@ def _spmm_dots(indptr, indices, data, X, Y, out):
             out[c] += X[i, c] * row[c]
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _step(X, R, P, Q, alpha, col_max):
     """X += alpha P, R -= alpha Q; per-column max |R|; returns max |sum of R over columns|."""
     n, m = X.shape
@@ -152,7 +152,7 @@ def _step(X, R, P, Q, alpha, col_max):
     return sum_max
 
 
-@njit(nogil=True, fastmath=False, cache=True)
+@njit(nogil=True, fastmath=False, cache=True, aot=True)
 def _new_direction(P, Z, beta):
     """P = Z + beta P."""
     n, m = P.shape

@@ -45,7 +45,6 @@ import math
 import time
 
 import numpy as np
-import scipy.ndimage as ndi
 import scipy.sparse as sp
 
 from precompute import jit, memory, winding
@@ -248,6 +247,8 @@ def _nearest_valid(grid, system, nodes):
     out = np.nonzero(system.status[nodes] == OUTSIDE)[0]
     valid = (system.status != OUTSIDE).reshape(grid.shape)
     if out.size and valid.any():
+        import scipy.ndimage as ndi  # only here: imported when a run needs it
+
         nearest = ndi.distance_transform_edt(~valid, return_distances=False, return_indices=True)
         coords = tuple(grid.coords(nodes[out]).T)
         nodes[out] = sum(nearest[a][coords].astype(np.int64) * grid.strides[a]

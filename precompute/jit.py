@@ -8,7 +8,8 @@ the modules' globals are pointed at the dispatchers (and ``prange`` at numba's),
 compiled code calls compiled code as it always did.
 
 A run whose work is small calls ``serial(True)``: the kernels declared with ``aot=True``
-then run from their ahead-of-time build, one extension module compiled by
+then run from their ahead-of-time build (a serial kernel, declared without ``parallel``
+and ``nogil``, runs from it whenever it is there: the same code either way), one extension module compiled by
 ``python -m precompute.kernelcache`` from the same source without ``parallel`` (numba's
 ``pycc``). It loads in a millisecond and needs no numba; the numbers are the same, since
 every kernel computes each point alone, in the same order. Its file is keyed to the
@@ -47,8 +48,9 @@ def prange(*args):
 class Kernel:
     """A kernel before numba is loaded: the Python function and its numba options.
 
-    Calling it runs the ahead-of-time build when ``serial(True)`` holds and the build has
-    this kernel for these argument types, else numba's dispatcher (loading numba first).
+    Calling it runs the ahead-of-time build when the build has this kernel for these
+    argument types and ``serial(True)`` holds or the kernel is serial anyway, else numba's
+    dispatcher (loading numba first).
     Attributes it lacks (``signatures``, ``stats``, ...) are the dispatcher's.
     """
 
@@ -57,11 +59,13 @@ class Kernel:
         self.py_func = func
         self.options = options
         self.aot = aot
+        # a serial kernel that holds the GIL in the build as in the JIT
+        self.is_serial = not options.get("parallel") and not options.get("nogil")
         self.name = f"{func.__module__}.{func.__qualname__}"
         self._dispatcher = None
 
     def __call__(self, *args):
-        if self.aot and serial_active():
+        if self.aot and _state["allowed"] and (self.is_serial or _state["serial"]):
             run = _aot_function(self.name, args)
             if run is not None:
                 return run(*args)
@@ -87,7 +91,8 @@ def njit(func=None, *, aot=False, **options):
     ----------
     func : the function, when used as ``@njit`` without options
     aot : bool, whether the ahead-of-time build holds this kernel (top-level kernels of
-        the mean value and Green binds, which small runs call)
+        the mean value and Green binds, which small runs call, and serial checks that
+        every run calls)
     options : numba.njit's (``cache``, ``parallel``, ``inline``, ...)
     """
     def declare(f):

@@ -25,17 +25,20 @@ from pathlib import Path
 METHOD_NAMES = {"mvc": "mean value", "green": "Green", "harmonic": "harmonic"}
 
 # The kernels each step of `weights` compiles, by (module, function), and about how long
-# compiling that step takes on two cores: first 42-point runs with an empty cache, less the
-# cached run (README).
+# compiling that step takes: the CPU seconds of first 42-point runs with an empty cache less
+# those of the cached run, one method after another into one cache (the shared part is the
+# first run's less its method's); on an idle machine the wait is about the CPU time, on a
+# busy one two to four times it (README).
 _SHARED = {3: [("cage", "_intersecting_pairs"), ("rowfigures", "rounded_figures")],
-           2: [("winding", "_winding_2d_kernel"), ("rowfigures", "rounded_figures")]}
+           2: [("geometry2d", "_sweep_crossings"), ("winding", "_winding_2d_kernel"),
+               ("rowfigures", "rounded_figures")]}
 _METHOD = {("mvc", 3): [("mvc", "_mvc_kernel_3d")],
            ("mvc", 2): [("mvc", "_mvc_kernel_2d")],
            ("green", 3): [("green", "_green_3d_kernel")],
            ("green", 2): [("green", "_green_2d_kernel")],
            ("harmonic", 3): [("cutgrid", "_crossings_3d"), ("gridsolve", "_step")],
            ("harmonic", 2): [("cutgrid", "_crossings_2d"), ("gridsolve", "_step")]}
-COMPILE_SECONDS = {"shared": 10, "mvc": 8, "green": 12, "harmonic": 5}
+COMPILE_SECONDS = {"shared": 30, "mvc": 25, "green": 30, "harmonic": 65}
 
 
 def is_cached(dispatcher):

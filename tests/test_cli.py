@@ -132,3 +132,24 @@ def test_help_and_console_script():
     res = subprocess.run([script, "weights", "--grid", "x"], capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.count("\n") == 1
     assert res.stderr.startswith("error: ") and "--help" in res.stderr
+
+
+def test_a_small_harmonic_grid_runs_serially_and_the_default_grid_in_parallel():
+    """The serial ahead-of-time kernels take a harmonic bind whose grid solve is small; the
+    default grid's solve is worth loading numba's parallel kernels for."""
+    import argparse
+
+    import trimesh
+
+    from precompute import cli
+
+    sphere = trimesh.creation.icosphere(1, 1.5)
+    cage = io.make_cage(sphere.vertices, sphere.faces)
+    points = trimesh.creation.icosphere(1).vertices
+    small = argparse.Namespace(method="harmonic", solver=None, grid=16)
+    default = argparse.Namespace(method="harmonic", solver=None, grid=None)
+    bem = argparse.Namespace(method="harmonic", solver="bem", grid=None)
+    mvc = argparse.Namespace(method="mvc", solver=None, grid=None)
+    assert cli._work(small, points, cage) <= cli.SERIAL_WORK < cli._work(default, points, cage)
+    pairs = len(points) * (len(cage.vertices) + len(cage.cage_faces))
+    assert cli._work(bem, points, cage) == cli._work(mvc, points, cage) == pairs

@@ -50,9 +50,11 @@ def test_thread_counts_follow_numba():
     assert jit.num_threads() == numba.get_num_threads()
 
 
+BOWTIE = "np.array([[0, 0], [1, 0], [0, 1], [1, 1]], float)"  # edges 1 and 3 cross
+
 BUILD = """
 import sys, numpy as np
-from precompute import jit, kernelcache, winding
+from precompute import geometry2d, jit, kernelcache, winding
 rng = np.random.default_rng(4)
 V = rng.normal(size=(30, 3))
 from scipy.spatial import ConvexHull
@@ -60,15 +62,19 @@ hull = ConvexHull(V)
 F = hull.simplices.copy()
 P = rng.normal(scale=0.8, size=(2000, 3))
 jit_values = winding.winding_number_3d(P, V, F)
-name = "precompute.winding._winding_3d_kernel"
-assert kernelcache.build_ahead_of_time([name]) == 1
+assert geometry2d.self_intersections(""" + BOWTIE + """) == [(1, 3)]
+names = ["precompute.winding._winding_3d_kernel", "precompute.geometry2d._sweep_crossings"]
+assert kernelcache.build_ahead_of_time(names) == 2
 np.save(sys.argv[1], jit_values)
 np.save(sys.argv[2], P); np.save(sys.argv[3], V); np.save(sys.argv[4], F)
 """
 
 SERIAL = """
 import sys, numpy as np
-from precompute import jit, winding
+from precompute import geometry2d, jit, winding
+# a serial kernel runs from the build without serial mode
+crossings = geometry2d.self_intersections(""" + BOWTIE + """)
+print(crossings == [(1, 3)], 'numba' in sys.modules)
 jit.serial(True)
 P, V, F = (np.load(a) for a in sys.argv[2:5])
 values = winding.winding_number_3d(P, V, F)
@@ -77,10 +83,11 @@ print(np.array_equal(values, np.load(sys.argv[1])), 'numba' in sys.modules,
 """
 
 
-@pytest.mark.slow  # compiles one kernel twice: the JIT's and the serial build
+@pytest.mark.slow  # compiles two kernels twice: the JIT's and the serial build
 def test_the_ahead_of_time_build_gives_the_same_numbers_without_numba(tmp_path):
-    """A fresh cache: the JIT compiles the winding-number kernel, the build compiles its
-    serial entry; a new process in serial mode runs it without loading numba."""
+    """A fresh cache: the JIT compiles the winding-number kernel and the polygon sweep,
+    the build compiles their serial entries; a new process runs the sweep (a serial kernel)
+    without loading numba, and in serial mode the winding number too."""
     pytest.importorskip("setuptools")  # numba.pycc needs it (and a C compiler)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     files = [str(tmp_path / n) for n in ("w.npy", "p.npy", "v.npy", "f.npy")]
@@ -89,7 +96,7 @@ def test_the_ahead_of_time_build_gives_the_same_numbers_without_numba(tmp_path):
     assert any((tmp_path / "cache" / "cagedeform").glob("cagedeform_kernels-*.json"))
     out = subprocess.run([sys.executable, "-c", SERIAL, *files], cwd=ROOT, env=env,
                          check=True, capture_output=True, text=True).stdout.split()
-    assert out == ["True", "False", "True"]
+    assert out == ["True", "False", "True", "False", "True"]
 
 
 def test_without_a_build_serial_mode_runs_the_jit(tmp_path, monkeypatch):
