@@ -27,7 +27,8 @@ points and cage vertices, the largest |w - estimate| / standard error (a weight 
 the difference is the estimator's noise alone).
 
 Results go to bench/results/bem.json (sections not run keep their earlier results there) and
-to ``--json``.
+to ``--json``. The walk-on-spheres estimates are kept in bench/results/wos-CASE-WALKS.npz and
+reused by later runs with the same points and cage (the horse's 40,000 walks take minutes).
 """
 import argparse
 import json
@@ -140,14 +141,24 @@ def _child(args):
 
 
 def walk_reference(name, data, idx, walks):
+    """Walk-on-spheres at ``P[idx]``: (mean, stderr, stats), reused from
+    bench/results/wos-NAME-WALKS.npz when that file holds the same points and cage."""
     from precompute.wos import wos_3d
 
     P, V, F = load_case(name, data)
+    cache = ROOT / "bench" / "results" / f"wos-{name}-{walks}.npz"
+    if cache.exists():
+        with np.load(cache, allow_pickle=False) as z:
+            if np.array_equal(z["points"], P[idx]) and np.array_equal(z["cage"], V):
+                return z["mean"], z["stderr"], json.loads(str(z["stats"]))
     t0 = time.perf_counter()
     mean, stderr, steps = wos_3d(P[idx], V, F, walks=walks, seed=1)
-    return mean, stderr, {"walks": walks, "points": len(idx), "mean_steps": steps,
-                          "wall_s": time.perf_counter() - t0,
-                          "max_stderr": float(stderr.max())}
+    stats = {"walks": walks, "points": len(idx), "mean_steps": steps,
+             "wall_s": time.perf_counter() - t0, "max_stderr": float(stderr.max())}
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(cache, points=P[idx], cage=V, mean=mean, stderr=stderr,
+             stats=json.dumps(stats))
+    return mean, stderr, stats
 
 
 def compare_walks(W, idx, mean, stderr, walks):
