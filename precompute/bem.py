@@ -40,7 +40,14 @@ is a matrix product with a single-layer matrix by quadrature, in closed form
 lengths of the point. Linear data have no deviation and the deviations of the M weights
 sum to zero on every sub-face, so the quadrature leaves partition of unity and linear
 reproduction exact; it moves the weights by less than 2e-4 from the closed form of every
-sub-face (1.6e-4 on the horse-sized case of ``bench/bem.py``).
+sub-face (1.6e-4 on the horse-sized case of ``bench/bem.py``). The matrix and the product
+are single precision (twice the speed of double), on the deviations' coefficients in an
+orthonormal basis of weight vectors whose first 4 span the constant and the coordinates:
+the deviations have no component there, and the result is mapped back in double
+precision, so the rounding cannot move partition of unity or reproduction either.
+
+In 3D the system is assembled from ``single_layer_3d`` of the refined cage and phi of the
+cage itself at the centroids (again the hat functions are linear on its faces).
 
 2D: the single layer of the logarithm is not invertible when the polygon's logarithmic
 capacity is 1; the solve works on the polygon scaled to unit diameter (capacity below 1
@@ -75,6 +82,7 @@ MAX_REFINE = 8
 SOLVER_NAME = "boundary elements, collocation at sub-face centroids, LU (LAPACK)"
 BASE_BYTES = 200 * 2**20  # the interpreter with numpy, scipy and numba loaded
 SCRATCH_BYTES = 64 * 2**20  # per-chunk single-layer matrix (points x sub-faces)
+CLOSED_GROUP_PAIRS = 2**21  # point-sub-face pairs of one closed-form call near the cage
 # Single layer of the flux deviations at a point, by the distance from a sub-face's
 # centroid in units of the sub-face's longest edge: the centroid rule beyond FAR, a
 # degree-5 Gauss rule beyond MID, that rule on each of its 4 quarters within; the closed
@@ -234,6 +242,18 @@ def _split_fluxes(flux, n_faces):
     return mean, flux - np.repeat(mean, k, axis=0)
 
 
+def _weight_basis(V):
+    """Orthonormal basis (M, M) of weight vectors whose first 4 columns span the constant
+    and the coordinates of the cage vertices V (M, 3).
+
+    The flux deviations of solved weights have no component on those 4 (constant and
+    linear functions have none; up to the solve's rounding), so single-precision
+    arithmetic on their coefficients in this basis, mapped back in double precision,
+    cannot move partition of unity or linear reproduction.
+    """
+    return np.linalg.qr(np.column_stack((np.ones(V.shape[0]), V)), mode="complete")[0]
+
+
 def _quadrature_tables(Vr, Fr):
     """Per sub-face: centroid (3, S), area / (4 pi) (S,), longest edge (S,), the points
     of the 7-point rule (S, 3, 8; the 8th of weight 0) and of that rule on each of its 4
@@ -258,7 +278,7 @@ def _quadrature_tables(Vr, Fr):
 @njit(inline="always", **{**JIT, "fastmath": {"reassoc"}})
 def _rule(x, y, z, G, w):
     """Sum of ``w[q] / |x - G[:, q]|``: a quadrature rule at points G (3, Q)."""
-    acc = 0.0
+    acc = w[0] - w[0]  # 0 in the precision of the rule's arrays
     for q in range(w.shape[0]):
         dx, dy, dz = x - G[0, q], y - G[1, q], z - G[2, q]
         acc += w[q] / np.sqrt(dx * dx + dy * dy + dz * dz)
@@ -315,6 +335,37 @@ def _near_faces(X, V, F, centre, radius, reach, near):
             near[p, f] = hit
 
 
+def _near_closed_forms(X, Vr, Fr, near, k):
+    """The closed-form single layer of the sub-faces of every cage face at the points near
+    it: a list of (face, its near points ascending, the values there (n, k)).
+
+    Faces are taken together, one kernel call for a group, up to CLOSED_GROUP_PAIRS
+    point-sub-face pairs (every point of a group sees every sub-face of the group): one
+    call per face costs more in thread start-ups than in arithmetic.
+    """
+    closed, group, rows = [], [], np.zeros(X.shape[0], dtype=bool)
+
+    def flush():
+        at_rows = np.flatnonzero(rows)
+        subs = (np.asarray(group)[:, None] * k + np.arange(k)).ravel()
+        used, local = np.unique(Fr[subs], return_inverse=True)
+        psi = single_layer_3d(X[at_rows], Vr[used], local.reshape(-1, 3))
+        for j, f in enumerate(group):
+            at = np.flatnonzero(near[:, f])
+            closed.append((f, at, psi[np.searchsorted(at_rows, at), j * k:(j + 1) * k]))
+
+    for f in np.flatnonzero(near.any(axis=0)):
+        joined = rows | near[:, f]
+        if group and np.count_nonzero(joined) * (len(group) + 1) * k > CLOSED_GROUP_PAIRS:
+            flush()
+            group, joined = [], near[:, f].copy()
+        group.append(f)
+        rows = joined
+    if group:
+        flush()
+    return closed
+
+
 def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
     """Weights (N, M) at the points, inside the cage from the fluxes, outside by mean
     value coordinates.
@@ -329,34 +380,36 @@ def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
     n_faces, n_sub = faces.shape[0], Fr.shape[0]
     k = n_sub // n_faces
     mean, deviation = _split_fluxes(flux, n_faces)
-    centroid, weight, length, g7, g28, w7, w28 = _quadrature_tables(Vr, Fr)
+    basis = _weight_basis(V)
+    reduced = (deviation @ basis).astype(np.float32)
+    centroid, weight, length, g7, g28, w7, w28 = (
+        t.astype(np.float32) for t in _quadrature_tables(Vr, Fr))
     rows = np.flatnonzero(inside)
     X = points[rows]
+    X32 = X.astype(np.float32)
     corners = V[faces]
     centre = corners.mean(axis=1)
     radius = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
     longest = length.reshape(n_faces, k).max(axis=1)
     near = np.empty((X.shape[0], n_faces), dtype=bool)
     _near_faces(X, V, faces, centre, radius, NEAR * longest, near)
-    closed = []  # (face, its near points ascending, the closed form at them (n, k))
-    for f in np.flatnonzero(near.any(axis=0)):
-        at = np.flatnonzero(near[:, f])
-        used, local = np.unique(Fr[f * k:(f + 1) * k], return_inverse=True)
-        closed.append((f, at, single_layer_3d(X[at], Vr[used], local.reshape(k, 3))))
+    closed = _near_closed_forms(X, Vr, Fr, near, k)
     del near
 
     W = np.empty((points.shape[0], flux.shape[1]))
-    buffer = np.empty((min(chunk, rows.size), n_sub))  # one allocation, not one per chunk
+    # one allocation, not one per chunk
+    buffer = np.empty((min(chunk, rows.size), n_sub), dtype=np.float32)
+    reach = (radius + FAR * longest).astype(np.float32)
     for sl in iter_chunks(rows.size, chunk, progress):
         phi, psi = green_3d(X[sl], V, faces)
         K = buffer[:sl.stop - sl.start]
-        _far_single_layer(X[sl], centroid, weight, length, g7, w7, g28, w28, centre,
-                          radius + FAR * longest, FAR, MID, K)
+        _far_single_layer(X32[sl], centroid, weight, length, g7, w7, g28, w28,
+                          centre.astype(np.float32), reach, FAR, MID, K)
         for f, at, psi_f in closed:
             lo, hi = np.searchsorted(at, (sl.start, sl.stop))
             K[at[lo:hi] - sl.start, f * k:(f + 1) * k] = psi_f[lo:hi]
         phi += psi @ mean
-        phi += K @ deviation
+        phi += (K @ reduced).astype(np.float64) @ basis.T
         W[rows[sl]] = phi
     if rows.size < points.shape[0]:
         W[~inside] = _outside_extension(points[~inside], V, faces)
@@ -393,10 +446,17 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
 
     t0 = time.perf_counter()
     centroids = Vr[sub_vertices].mean(axis=1)
-    phi_c, A = green(centroids)
     hat_c = hat[sub_vertices].mean(axis=1)
-    rhs = hat_c - phi_c @ hat
-    del phi_c
+    if dim == 3:
+        # phi of the refined cage times the hat functions is phi of the cage itself (the
+        # hat functions are linear on its faces), and the single layer alone needs no
+        # on-cage limits: both far cheaper than green_3d on the refined cage
+        rhs = hat_c - green_3d(centroids, Vn, faces)[0]
+        A = single_layer_3d(centroids, Vr, Fr)
+    else:
+        phi_c, A = green(centroids)
+        rhs = hat_c - phi_c @ hat
+        del phi_c
     timings["assemble_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     flux, rcond = _solve_fluxes(A, rhs)
@@ -411,7 +471,7 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
     inside = np.asarray(inside, bool)
     if dim == 3:
         W = _evaluate_3d(Pn, inside, Vn, faces, Vr, Fr, flux,
-                         max(64, SCRATCH_BYTES // (8 * n_sub)), progress)
+                         max(64, SCRATCH_BYTES // (4 * n_sub)), progress)
     else:
         W = _evaluate(Pn, inside, max(64, SCRATCH_BYTES // (8 * (n_ref + n_sub))), progress,
                       green, np.vstack((hat, flux)), lambda X: _outside_extension(X, Vn, None))

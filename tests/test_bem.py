@@ -53,8 +53,9 @@ def octahedron():
 def test_symmetry_and_positivity():
     V, F = octahedron()
     W, _ = bem_3d(np.zeros((1, 3)), V, F)
-    # the centre of the octahedron sees its 6 corners alike (so does the discretisation)
-    assert np.abs(W - 1.0 / 6.0).max() <= 1e-12
+    # the centre of the octahedron sees its 6 corners alike (so does the discretisation),
+    # to the single precision in which the flux deviations' single layer is summed
+    assert np.abs(W - 1.0 / 6.0).max() <= 1e-8
     V, F = box_cage([-1, -1, -1], [1, 1, 1])
     # closer to the cage than about a sub-face, the constant fluxes leave a larger error
     W, _ = bem_3d(interior_points(500, [-1] * 3, [1] * 3, margin=0.05), V, F)
