@@ -430,14 +430,10 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
     if dim == 3:
         Vr, Fr, hat, _ = refine_cage(Vn, faces, refine)
         n_sub = Fr.shape[0]
-        sub_vertices = Fr
-        green = lambda X: green_3d(X, Vr, Fr)  # noqa: E731
         per_round = 4
     else:
         Vr, hat = refine_polygon(Vn, refine)
         n_sub = Vr.shape[0]
-        sub_vertices = np.stack([np.arange(n_sub), np.roll(np.arange(n_sub), -1)], axis=1)
-        green = lambda X: green_2d(X, Vr)  # noqa: E731
         per_round = 2
     n_ref = Vr.shape[0]
     estimate, limit = _check_memory(points.shape[0], m, n_ref, n_sub, refine, memory_limit,
@@ -445,17 +441,17 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
     timings["refine_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    centroids = Vr[sub_vertices].mean(axis=1)
-    hat_c = hat[sub_vertices].mean(axis=1)
     if dim == 3:
+        centroids = Vr[Fr].mean(axis=1)
         # phi of the refined cage times the hat functions is phi of the cage itself (the
         # hat functions are linear on its faces), and the single layer alone needs no
         # on-cage limits: both far cheaper than green_3d on the refined cage
-        rhs = hat_c - green_3d(centroids, Vn, faces)[0]
+        rhs = hat[Fr].mean(axis=1) - green_3d(centroids, Vn, faces)[0]
         A = single_layer_3d(centroids, Vr, Fr)
     else:
-        phi_c, A = green(centroids)
-        rhs = hat_c - phi_c @ hat
+        midpoints = (Vr + np.roll(Vr, -1, axis=0)) / 2.0
+        phi_c, A = green_2d(midpoints, Vr)
+        rhs = (hat + np.roll(hat, -1, axis=0)) / 2.0 - phi_c @ hat
         del phi_c
     timings["assemble_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -474,7 +470,8 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
                          max(64, SCRATCH_BYTES // (4 * n_sub)), progress)
     else:
         W = _evaluate(Pn, inside, max(64, SCRATCH_BYTES // (8 * (n_ref + n_sub))), progress,
-                      green, np.vstack((hat, flux)), lambda X: _outside_extension(X, Vn, None))
+                      lambda X: green_2d(X, Vr), np.vstack((hat, flux)),
+                      lambda X: _outside_extension(X, Vn, None))
     timings["evaluate_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     info = {
