@@ -24,7 +24,9 @@ result, "CPU s" the user and system time of all its threads (steadier than the w
 on a shared machine). Walk-on-spheres columns: the largest |w - estimate| over the sampled
 points and cage vertices, the largest |w - estimate| / standard error (a weight no walk scored counts
 1 / walks as its standard error) and the root mean square of those ratios (about 1 when
-the difference is the estimator's noise alone).
+the difference is the estimator's noise alone). Below each table: the Richardson
+extrapolation of the fluxes between consecutive refinements of the section,
+``2 w_R - w_(R-1)`` (``extrapolations``), on the same columns.
 
 Results go to bench/results/bem.json (sections not run keep their earlier results there) and
 to ``--json``. The walk-on-spheres estimates are kept in bench/results/wos-CASE-WALKS.npz and
@@ -185,7 +187,38 @@ def run_section(name, solves, data, idx, walks, reference=None, tmp=None):
         for row in rows:
             row["ref_max_diff"] = float(np.abs(weights[(row["solver"], row["param"])]
                                                - ref).max())
-    return rows, wos
+    return rows, wos, extrapolations(name, data, weights, idx, mean, stderr, walks, reference)
+
+
+def extrapolations(name, data, weights, idx, mean, stderr, walks, reference):
+    """Richardson extrapolation of the fluxes between consecutive refinements,
+    ``2 q_R - q_(R-1)`` (each coarse flux copied to its 4 children): its weights are
+    exactly ``2 w_R - w_(R-1)``, since the single layer is linear in the flux. One row per
+    R whose R - 1 was solved too, against walk-on-spheres (and ``reference``)."""
+    from precompute.bind import inside_mask
+
+    P, V, F = load_case(name, data)
+    inside = inside_mask(P, V, F)
+    out = []
+    for (solver, r), W in sorted(weights.items()):
+        if solver != "bem" or ("bem", r - 1) not in weights:
+            continue
+        ex = 2.0 * W - weights[("bem", r - 1)]
+        row = {"case": name, "refine": r, "min_weight": float(ex[inside].min()),
+               "pou_error": float(np.abs(ex[inside].sum(axis=1) - 1.0).max()),
+               **compare_walks(ex, idx, mean, stderr, walks)}
+        if reference is not None:
+            row["ref_max_diff"] = float(np.abs(ex - weights[reference]).max())
+        out.append(row)
+    return out
+
+
+def _extrapolation_lines(rows):
+    return [f"{r['case']:<11} 2 w(R{r['refine']}) - w(R{r['refine'] - 1}): min w "
+            f"{r['min_weight']:.2e}, PoU err {r['pou_error']:.1e}, |w-wos| "
+            f"{r['wos_max_diff']:.4f}, max z {r['wos_max_z']:.2f}, rms z {r['wos_rms_z']:.2f}"
+            + (f", |w-g128| {r['ref_max_diff']:.4f}" if "ref_max_diff" in r else "")
+            for r in rows]
 
 
 def _table(rows, with_ref):
@@ -262,14 +295,17 @@ def main(argv=None):
                     P, V, F = load_case(name, data)
                     cases.append((name, [("bem", DEFAULT_REFINE), ("grid", DEFAULT_GRID)],
                                   sample_points(P, V, F, 8, 8), None))
-            rows, refs = [], {}
+            rows, refs, extra = [], {}, []
             for name, solves, idx, reference in cases:
-                r, wos = run_section(name, solves, data, idx, args.walks, reference, tmp)
+                r, wos, ex = run_section(name, solves, data, idx, args.walks, reference, tmp)
                 rows += r
                 refs[name] = wos
+                extra += ex
             print(f"\n{section}")
             print(_table(rows, section == "sphere"))
-            report["sections"][section] = {"rows": rows, "walk_on_spheres": refs}
+            print("\n".join(_extrapolation_lines(extra)))
+            report["sections"][section] = {"rows": rows, "walk_on_spheres": refs,
+                                           "extrapolated": extra}
     results = ROOT / "bench" / "results" / "bem.json"
     if results.exists():  # keep the sections this run did not redo
         kept = json.loads(results.read_text()).get("sections", {})

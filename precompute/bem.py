@@ -46,8 +46,12 @@ orthonormal basis of weight vectors whose first 4 span the constant and the coor
 the deviations have no component there, and the result is mapped back in double
 precision, so the rounding cannot move partition of unity or reproduction either.
 
-In 3D the system is assembled from ``single_layer_3d`` of the refined cage and phi of the
-cage itself at the centroids (again the hat functions are linear on its faces).
+In 3D the system is assembled the same way (``_system_3d``): phi of the cage itself at
+the centroids, and the single layer split into the mean flux per cage face (closed form)
+and the deviations (the quadrature above in double precision, the closed form within a
+cage face, where all sub-faces are coplanar, and near other faces). A linear function's
+flux has no deviation, so the solve still returns it exactly; the split moves the weights
+by less than 1e-4 from the system in closed form for every pair of sub-faces.
 
 2D: the single layer of the logarithm is not invertible when the polygon's logarithmic
 capacity is 1; the solve works on the polygon scaled to unit diameter (capacity below 1
@@ -82,7 +86,9 @@ MAX_REFINE = 8
 SOLVER_NAME = "boundary elements, collocation at sub-face centroids, LU (LAPACK)"
 BASE_BYTES = 200 * 2**20  # the interpreter with numpy, scipy and numba loaded
 SCRATCH_BYTES = 64 * 2**20  # per-chunk single-layer matrix (points x sub-faces)
-CLOSED_GROUP_PAIRS = 2**21  # point-sub-face pairs of one closed-form call near the cage
+# closed forms near the cage: point-sub-face pairs one call may always take, and how
+# many times the pairs asked for beyond that
+CLOSED_GROUP_PAIRS, CLOSED_WASTE = 2**16, 4
 # Single layer of the flux deviations at a point, by the distance from a sub-face's
 # centroid in units of the sub-face's longest edge: the centroid rule beyond FAR, a
 # degree-5 Gauss rule beyond MID, that rule on each of its 4 quarters within; the closed
@@ -335,15 +341,18 @@ def _near_faces(X, V, F, centre, radius, reach, near):
             near[p, f] = hit
 
 
-def _near_closed_forms(X, Vr, Fr, near, k):
+def _near_closed_forms(X, Vr, Fr, near, order):
     """The closed-form single layer of the sub-faces of every cage face at the points near
     it: a list of (face, its near points ascending, the values there (n, k)).
 
-    Faces are taken together, one kernel call for a group, up to CLOSED_GROUP_PAIRS
-    point-sub-face pairs (every point of a group sees every sub-face of the group): one
-    call per face costs more in thread start-ups than in arithmetic.
+    Faces are taken together, in ``order`` (neighbours close together), one kernel call
+    for a group: every point of a group sees every sub-face of the group, so a group
+    grows while that is at most CLOSED_WASTE times the pairs asked for, or
+    CLOSED_GROUP_PAIRS pairs. One call per face costs more in thread start-ups than in
+    arithmetic.
     """
-    closed, group, rows = [], [], np.zeros(X.shape[0], dtype=bool)
+    k = Fr.shape[0] // near.shape[1]
+    closed, group, rows, asked = [], [], np.zeros(X.shape[0], dtype=bool), 0
 
     def flush():
         at_rows = np.flatnonzero(rows)
@@ -354,16 +363,81 @@ def _near_closed_forms(X, Vr, Fr, near, k):
             at = np.flatnonzero(near[:, f])
             closed.append((f, at, psi[np.searchsorted(at_rows, at), j * k:(j + 1) * k]))
 
-    for f in np.flatnonzero(near.any(axis=0)):
+    counts = near.sum(axis=0)
+    for f in order[counts[order] > 0]:
         joined = rows | near[:, f]
-        if group and np.count_nonzero(joined) * (len(group) + 1) * k > CLOSED_GROUP_PAIRS:
+        pairs = np.count_nonzero(joined) * (len(group) + 1) * k
+        if group and pairs > max(CLOSED_GROUP_PAIRS, CLOSED_WASTE * (asked + counts[f] * k)):
             flush()
-            group, joined = [], near[:, f].copy()
+            group, joined, asked = [], near[:, f].copy(), 0
         group.append(f)
         rows = joined
+        asked += counts[f] * k
     if group:
         flush()
     return closed
+
+
+def _face_order(faces):
+    """The cage faces (F, 3) breadth first over shared vertices: neighbours close
+    together in the order."""
+    import scipy.sparse
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = faces.shape[0]
+    incidence = scipy.sparse.csr_matrix(
+        (np.ones(faces.size), (np.repeat(np.arange(n), 3), faces.ravel())))
+    adjacency = (incidence @ incidence.T).tocsr()
+    seen = np.zeros(n, dtype=bool)
+    order = []
+    for start in range(n):  # every piece of the cage (it may have several)
+        if not seen[start]:
+            piece = breadth_first_order(adjacency, start, directed=False,
+                                        return_predecessors=False)
+            seen[piece] = True
+            order.append(piece)
+    return np.concatenate(order)
+
+
+def _layer_tables(V, faces, Vr, Fr, dtype):
+    """What ``_deviation_layer`` needs of the refined cage, in ``dtype``: the quadrature
+    tables of the sub-faces and each cage face's centre, bounding radius, longest
+    sub-face edge and the reach of its graded quadrature."""
+    centroid, weight, length, g7, g28, w7, w28 = _quadrature_tables(Vr, Fr)
+    corners = V[faces]
+    centre = corners.mean(axis=1)
+    radius = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
+    longest = length.reshape(faces.shape[0], -1).max(axis=1)
+    return {"quadrature": tuple(t.astype(dtype) for t in (centroid, weight, length, g7, w7,
+                                                          g28, w28)),
+            "centre": centre, "radius": radius, "longest": longest,
+            "centre_q": centre.astype(dtype),
+            "reach_q": (radius + FAR * longest).astype(dtype), "order": _face_order(faces)}
+
+
+def _near_layers(X, V, faces, Vr, Fr, tables, own=None):
+    """The closed forms ``_deviation_layer`` takes near the cage faces, at points X (n, 3):
+    as ``_near_closed_forms``; ``own`` (n,) int, if given, is a face per point to leave
+    out (the caller has the closed form there)."""
+    near = np.empty((X.shape[0], faces.shape[0]), dtype=bool)
+    _near_faces(X, V, faces, tables["centre"], tables["radius"], NEAR * tables["longest"],
+                near)
+    if own is not None:
+        near[np.arange(X.shape[0]), own] = False
+    return _near_closed_forms(X, Vr, Fr, near, tables["order"])
+
+
+def _deviation_layer(X, start, tables, closed, K):
+    """``K[p, s]`` (n, S): the single layer of a unit density on sub-face s at ``X[p]``,
+    the points ``start .. start + n`` of those ``closed`` was made for, by quadrature
+    (``_far_single_layer``) and in closed form near the cage faces. K's dtype is the
+    tables'."""
+    _far_single_layer(X, *tables["quadrature"], tables["centre_q"], tables["reach_q"], FAR,
+                      MID, K)
+    k = K.shape[1] // tables["centre"].shape[0]
+    for f, at, psi_f in closed:
+        lo, hi = np.searchsorted(at, (start, start + X.shape[0]))
+        K[at[lo:hi] - start, f * k:(f + 1) * k] = psi_f[lo:hi]
 
 
 def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
@@ -372,42 +446,27 @@ def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
 
     The single layer of the fluxes is split on each cage face into that of their mean,
     in closed form together with the double layer (``green_3d`` on the cage itself), and
-    that of the deviations from the mean, by quadrature (``_far_single_layer``) except
-    in closed form within NEAR of the face. Linear data have no deviation, and the
-    deviations of the M weights sum to 0 on every sub-face (so do the fluxes), so
-    partition of unity and linear reproduction stay exact whatever the quadrature.
+    that of the deviations from the mean (``_deviation_layer``, single precision). Linear
+    data have no deviation, and the deviations of the M weights sum to 0 on every
+    sub-face (so do the fluxes), so partition of unity and linear reproduction stay exact
+    whatever the quadrature.
     """
-    n_faces, n_sub = faces.shape[0], Fr.shape[0]
-    k = n_sub // n_faces
-    mean, deviation = _split_fluxes(flux, n_faces)
+    mean, deviation = _split_fluxes(flux, faces.shape[0])
     basis = _weight_basis(V)
     reduced = (deviation @ basis).astype(np.float32)
-    centroid, weight, length, g7, g28, w7, w28 = (
-        t.astype(np.float32) for t in _quadrature_tables(Vr, Fr))
+    tables = _layer_tables(V, faces, Vr, Fr, np.float32)
     rows = np.flatnonzero(inside)
     X = points[rows]
     X32 = X.astype(np.float32)
-    corners = V[faces]
-    centre = corners.mean(axis=1)
-    radius = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
-    longest = length.reshape(n_faces, k).max(axis=1)
-    near = np.empty((X.shape[0], n_faces), dtype=bool)
-    _near_faces(X, V, faces, centre, radius, NEAR * longest, near)
-    closed = _near_closed_forms(X, Vr, Fr, near, k)
-    del near
+    closed = _near_layers(X, V, faces, Vr, Fr, tables)
 
     W = np.empty((points.shape[0], flux.shape[1]))
     # one allocation, not one per chunk
-    buffer = np.empty((min(chunk, rows.size), n_sub), dtype=np.float32)
-    reach = (radius + FAR * longest).astype(np.float32)
+    buffer = np.empty((min(chunk, rows.size), Fr.shape[0]), dtype=np.float32)
     for sl in iter_chunks(rows.size, chunk, progress):
         phi, psi = green_3d(X[sl], V, faces)
         K = buffer[:sl.stop - sl.start]
-        _far_single_layer(X32[sl], centroid, weight, length, g7, w7, g28, w28,
-                          centre.astype(np.float32), reach, FAR, MID, K)
-        for f, at, psi_f in closed:
-            lo, hi = np.searchsorted(at, (sl.start, sl.stop))
-            K[at[lo:hi] - sl.start, f * k:(f + 1) * k] = psi_f[lo:hi]
+        _deviation_layer(X32[sl], sl.start, tables, closed, K)
         phi += psi @ mean
         phi += (K @ reduced).astype(np.float64) @ basis.T
         W[rows[sl]] = phi
@@ -416,6 +475,68 @@ def _evaluate_3d(points, inside, V, faces, Vr, Fr, flux, chunk, progress):
         if progress is not None:
             progress.update(points.shape[0] - rows.size)
     return W
+
+
+def _coplanar_single_layer(P, T):
+    """``integral over T of 1 / (4 pi |p - y|)`` for points p in the plane of their
+    triangle T, inside or outside it: the signed sum over T's edges of the triangles from
+    p, each ``d (asinh(s_b / d) - asinh(s_a / d))`` with d the distance from p to the
+    edge's line and s_a, s_b its ends along the line from the foot of p.
+
+    Parameters
+    ----------
+    P : (..., 3) float64
+    T : (..., 3, 3) float64, broadcast against P
+
+    Returns
+    -------
+    (...) float64
+    """
+    normal = np.cross(T[..., 1, :] - T[..., 0, :], T[..., 2, :] - T[..., 0, :])
+    normal /= np.linalg.norm(normal, axis=-1)[..., None]
+    total = 0.0
+    for e in range(3):
+        a, b = T[..., e, :] - P, T[..., (e + 1) % 3, :] - P
+        u = b - a
+        u /= np.linalg.norm(u, axis=-1)[..., None]
+        sa, sb = np.einsum("...d,...d->...", a, u), np.einsum("...d,...d->...", b, u)
+        # signed distance, positive when p lies on the triangle's side of the edge
+        d = np.einsum("...d,...d->...", a, np.cross(u, normal))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            term = d * (np.arcsinh(sb / np.abs(d)) - np.arcsinh(sa / np.abs(d)))
+        total = total + np.where(d == 0.0, 0.0, term)
+    return total / (4.0 * np.pi)
+
+
+def _system_3d(V, faces, Vr, Fr, hat):
+    """The collocation system (S, S) and its right-hand sides (S, M) at the sub-face
+    centroids.
+
+    phi of the refined cage times the hat functions is phi of the cage itself, and the
+    single layer of the fluxes is split as in the evaluation: ``q = P qbar + d`` with
+    qbar the mean per cage face (P copies it to the face's k sub-faces) and d the
+    deviations, so ``A q = Psi qbar + K d = (K + (Psi - K P) Mean) q``, with Psi the
+    cage faces' single layer in closed form (``green_3d``) and K the sub-faces': by
+    quadrature (``_deviation_layer``), in closed form within a cage face (all coplanar:
+    ``_coplanar_single_layer``) and near other faces. A linear function's flux has no
+    deviation, so the solve still returns it exactly.
+    """
+    n_faces, n_sub = faces.shape[0], Fr.shape[0]
+    k = n_sub // n_faces
+    centroids = Vr[Fr].mean(axis=1)
+    phi, psi = green_3d(centroids, V, faces)
+    rhs = hat[Fr].mean(axis=1) - phi
+    tables = _layer_tables(V, faces, Vr, Fr, np.float64)
+    A = np.empty((n_sub, n_sub))
+    own = np.repeat(np.arange(n_faces), k)
+    _deviation_layer(centroids, 0, tables, _near_layers(centroids, V, faces, Vr, Fr, tables,
+                                                        own), A)
+    tri = Vr[Fr].reshape(n_faces, 1, k, 3, 3)
+    blocks = A.reshape(n_faces, k, n_faces, k)
+    blocks[np.arange(n_faces), :, np.arange(n_faces), :] = _coplanar_single_layer(
+        centroids.reshape(n_faces, k, 1, 3), tri)
+    A += np.repeat((psi - A.reshape(n_sub, n_faces, k).sum(axis=2)) / k, k, axis=1)
+    return A, rhs
 
 
 def _bind(points, V, faces, refine, inside, progress, memory_limit):
@@ -442,12 +563,7 @@ def _bind(points, V, faces, refine, inside, progress, memory_limit):
 
     t0 = time.perf_counter()
     if dim == 3:
-        centroids = Vr[Fr].mean(axis=1)
-        # phi of the refined cage times the hat functions is phi of the cage itself (the
-        # hat functions are linear on its faces), and the single layer alone needs no
-        # on-cage limits: both far cheaper than green_3d on the refined cage
-        rhs = hat[Fr].mean(axis=1) - green_3d(centroids, Vn, faces)[0]
-        A = single_layer_3d(centroids, Vr, Fr)
+        A, rhs = _system_3d(Vn, faces, Vr, Fr, hat)
     else:
         midpoints = (Vr + np.roll(Vr, -1, axis=0)) / 2.0
         phi_c, A = green_2d(midpoints, Vr)

@@ -267,3 +267,45 @@ def test_split_evaluation_matches_the_closed_form():
     phi, psi = green_3d(P, Vr, Fr)
     exact = phi @ hat + psi @ flux
     assert np.abs(W - exact).max() <= 1e-4 * np.abs(flux).max()
+
+
+def test_coplanar_single_layer_matches_the_closed_form():
+    """The in-plane single layer of the system's blocks within a cage face against
+    ``single_layer_3d``, at points inside, outside, on the edges and at the corners of
+    the triangle, either orientation."""
+    from precompute.bem import _coplanar_single_layer
+    from precompute.green import single_layer_3d
+
+    rng = np.random.default_rng(5)
+    T = rng.normal(size=(3, 3))
+    n = np.cross(T[1] - T[0], T[2] - T[0])
+    e1 = (T[1] - T[0]) / np.linalg.norm(T[1] - T[0])
+    e2 = np.cross(n / np.linalg.norm(n), e1)
+    uv = rng.normal(size=(300, 2)) * 1.5
+    P = np.vstack([T[0] + uv[:, :1] * e1 + uv[:, 1:] * e2, T, (T + np.roll(T, 1, 0)) / 2,
+                   T.mean(axis=0)])
+    exact = single_layer_3d(P, T, np.array([[0, 1, 2]]))[:, 0]
+    for tri in (T, T[[0, 2, 1]]):
+        got = _coplanar_single_layer(P, np.broadcast_to(tri, (len(P), 3, 3)))
+        assert np.abs(got - exact).max() <= 1e-14 * np.abs(exact).max()
+
+
+def test_split_system_matches_the_closed_form_system():
+    """Weights from the system assembled with the split single layer (closed form per
+    cage face, within a face and near other faces; quadrature of the deviations
+    elsewhere) against those of the system in closed form for every pair of sub-faces."""
+    from precompute.bem import _solve_fluxes, _system_3d
+    from precompute.green import green_3d, single_layer_3d
+
+    V, F = l_box()
+    Vr, Fr, hat, _ = refine_cage(V, F, 2)
+    A, rhs = _system_3d(V, F, Vr, Fr, hat)
+    centroids = Vr[Fr].mean(axis=1)
+    exact_A = single_layer_3d(centroids, Vr, Fr)
+    P = interior_points(200, [0, 0, 0], [2, 2, 1])
+    P = P[~((P[:, 0] > 1.0) & (P[:, 1] > 1.0))]
+    phi, psi = green_3d(P, Vr, Fr)
+    W = phi @ hat + psi @ _solve_fluxes(A, rhs.copy())[0]
+    exact = phi @ hat + psi @ _solve_fluxes(exact_A, rhs)[0]
+    assert np.abs(W - exact).max() <= 2e-4
+    assert_exact(W, V, P)
