@@ -6,12 +6,16 @@ weights, zero off the support). Model the edits as a random field over space, th
 three independent parts:
 
 - smooth edits (bends, twists): a Gaussian field, covariance ``exp(-r^2 / (2 l^2))``, with
-  ``l = SMOOTH_LENGTH`` of the cage's diagonal;
+  ``l = SMOOTH_LENGTH`` of the diagonal;
 - regions moved together (a group of vertices dragged at once): a field that changes
   sharply across any boundary, the exponential covariance ``exp(-r / L)`` with ``L =
   CUT_LENGTH`` of the diagonal; at that length it is nearly ``1 - r / L``, the covariance
   of moving everything on one side of a random plane;
 - an independent move of each vertex, of variance ``WHITE``.
+
+Distances ``r`` are measured in the cage's bounding box scaled to a unit cube (lengths are
+fractions of its diagonal): an edit of a long part is as smooth along it, for its length,
+as across it, and the model does not change when the model is stretched along an axis.
 
 The expected squared error of the skin is then ``(w - x)^T C (w - x)`` with ``C`` that
 covariance between the cage vertices, and the weights minimise it on their support
@@ -40,8 +44,8 @@ from .numerics import JIT, block_range, n_blocks
 __all__ = ["CUT_LENGTH", "SMOOTH_LENGTH", "SWAPS", "WHITE", "deformation_covariance",
            "smooth_fit"]
 
-SMOOTH_LENGTH = 0.15  # the smooth edits' length, as a fraction of the cage's diagonal
-CUT_LENGTH = 2.0  # the moved regions' length, as a fraction of the cage's diagonal
+SMOOTH_LENGTH = 0.15  # the smooth edits' length, as a fraction of the (unit box's) diagonal
+CUT_LENGTH = 2.0  # the moved regions' length, likewise
 WHITE = 1e-3  # the independent moves' variance (each of the other two parts has 1)
 SWAPS = 8  # support swaps tried per row
 
@@ -53,8 +57,9 @@ def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, 
     Parameters
     ----------
     cage_vertices : (M, d) float64
-    smooth, cut : float, the lengths of the two fields as fractions of the cage's
-        bounding-box diagonal (0: leave that part out)
+    smooth, cut : float, the lengths of the two fields as fractions of the diagonal of
+        the cage's bounding box scaled to a unit cube, where distances are measured
+        (0: leave that part out)
     white : float, the variance of each vertex's independent move
 
     Returns
@@ -62,8 +67,9 @@ def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, 
     (M, M) float64, symmetric positive definite (``white > 0``)
     """
     V = np.asarray(cage_vertices, np.float64)
-    diag = _scale(V)
-    d = np.sqrt(((V[:, None, :] - V[None, :, :]) ** 2).sum(axis=2)) / diag
+    extent = np.ptp(V, axis=0)
+    U = V / np.where(extent > 0, extent, 1.0)  # the cage's box as a unit cube
+    d = np.sqrt(((U[:, None, :] - U[None, :, :]) ** 2).sum(axis=2)) / _scale(U)
     C = white * np.eye(len(V))
     if smooth > 0:
         C += np.exp(-0.5 * (d / smooth) ** 2)
