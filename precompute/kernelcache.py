@@ -109,7 +109,8 @@ def _tiny_inputs(folder):
 
 def warm(quiet=False):
     """Run every method in 2D and 3D on tiny inputs through the command line, with the
-    options that compile other variants (float64, sparse), so their kernels are cached.
+    options that compile other variants (float64, sparse), and export the skins, so their
+    kernels are cached.
     Everything runs through numba's JIT (no ahead-of-time build).
 
     Returns
@@ -135,6 +136,11 @@ def warm(quiet=False):
                     said = StringIO()  # K = 2 on these cages warns, as it should
                     with contextlib.redirect_stderr(said):
                         code = main(args)
+                    if code == 0 and not extra and method != "green":
+                        # the skin's influence fit (Green is exported as morph targets)
+                        args = ["export", out, "-o", str(folder / "rig.glb"), "--quiet"]
+                        with contextlib.redirect_stderr(said):
+                            code = main(args)
                     if code != 0:
                         raise RuntimeError(f"warming the cache failed: {' '.join(args)}: "
                                            f"{said.getvalue().strip()}")
