@@ -569,9 +569,17 @@ def cmd_export(args):
             times = np.linspace(0.0, sequence.duration, len(poses))
         else:
             poses, times = np.stack(sequence.poses), np.asarray(sequence.times)
-    report = export_gltf(args.output, w, faces=faces, influences=args.influences,
-                         times=times, poses=poses, with_cage=args.with_cage, image=image,
-                         positive=not args.plain)
+    from .progress import make_bar
+
+    skin = w.method != "green" and not args.plain
+    bar = make_bar(w.n_points, "fitting the skin", quiet=args.quiet or not skin)
+    try:
+        report = export_gltf(args.output, w, faces=faces, influences=args.influences,
+                             times=times, poses=poses, with_cage=args.with_cage, image=image,
+                             positive=not args.plain, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     what = f"skin, {w.n_cage} joints" if report.kind == "skin" else "morph targets"
     _say(args, f"wrote {args.output}: {w.method} {w.dim}D, {w.n_points} points, {what}",
          *report.lines())

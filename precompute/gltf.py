@@ -133,7 +133,7 @@ def plain_influences(dense: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.ndarray,
-                    k: int, *, positive: bool = True, fit: bool = True
+                    k: int, *, positive: bool = True, fit: bool = True, progress=None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The K influences per point a glTF skin stores: non-negative, summing to 1.
 
@@ -155,6 +155,7 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
         support), and swaps support vertices where that lowers the expected error.
     fit : bool, with ``positive``: False keeps the corrected start (no fit), for
         comparison
+    progress : tqdm-like or None, advanced by the points fitted
 
     Returns
     -------
@@ -189,7 +190,8 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
             dense[missed], V, points[missed], k, positive=True)
     if fit:
         # a row with no exact start keeps the nearest non-negative weights it has
-        index, value = smooth_fit(index, value, dense, V, points, skip=unreproduced)
+        index, value = smooth_fit(index, value, dense, V, points, skip=unreproduced,
+                                  progress=progress)
     return index, value, unreproduced
 
 
@@ -491,7 +493,8 @@ def _cage_edges(w):
 def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
                 influences: int = DEFAULT_INFLUENCES, times: np.ndarray | None = None,
                 poses: np.ndarray | None = None, with_cage: bool = False,
-                image: np.ndarray | None = None, positive: bool = True) -> ExportReport:
+                image: np.ndarray | None = None, positive: bool = True,
+                progress=None) -> ExportReport:
     """Write the rig of a weights file as ``.glb`` (binary) or ``.gltf`` (embedded JSON).
 
     Parameters
@@ -508,6 +511,7 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
     with_cage : bool, also write the cage as a line mesh moved like the model
     image : (H, W, 4) uint8, 2D only: the image to embed as the texture
     positive : bool, how the K influences are chosen (``skin_influences``)
+    progress : tqdm-like or None, advanced by the points whose influences are fitted
 
     Returns
     -------
@@ -639,7 +643,7 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
         dense = w.dense_vertex_weights()
         k = int(min(influences, w.n_cage))
         index, value, unreproduced = skin_influences(dense, w.cage_vertices, w.points, k,
-                                                     positive=positive)
+                                                     positive=positive, progress=progress)
         report.influences, report.correction = k, "positive" if positive else "plain"
         report.unreproduced = np.flatnonzero(unreproduced)
         rest = influence_error(dense, index, value, points, rest_cage, rest_cage, size)

@@ -40,6 +40,7 @@ from .correction import (CONSTRAINT_TOL, _fill_columns, _positive, _psd_solve, _
                          _step_towards)
 from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
+from .progress import iter_chunks
 
 __all__ = ["CUT_LENGTH", "SMOOTH_LENGTH", "SWAPS", "WHITE", "deformation_covariance",
            "smooth_fit"]
@@ -330,7 +331,7 @@ def _fit_kernel(dense, C, V, P, scale, skip, swaps, blocks, idx, x):
 
 
 def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, swaps=SWAPS,
-               skip=None):
+               skip=None, progress=None):
     """Refit K weights per row to the dense ones under the model of cage edits ``C``.
 
     Parameters
@@ -344,6 +345,7 @@ def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, s
     covariance : (M, M) float64, optional; ``C`` (default ``deformation_covariance``)
     swaps : int, support swaps tried per row (0: keep the supports given)
     skip : (N,) bool, optional; rows left as they are (those whose start is not feasible)
+    progress : tqdm-like or None, advanced by the rows fitted (``precompute.progress``)
 
     Returns
     -------
@@ -360,8 +362,10 @@ def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, s
     x = np.array(value, dtype=np.float64, order="C")
     n = len(idx)
     skip = np.zeros(n, bool) if skip is None else np.ascontiguousarray(skip, np.bool_)
-    if n:
-        _fit_kernel(dense, C, V, P, _scale(V), skip, int(swaps), n_blocks(n), idx, x)
+    # in chunks of rows, so that a bar can follow a fit of many points
+    for rows in iter_chunks(n, progress=progress):
+        _fit_kernel(dense[rows], C, V, P[rows], _scale(V), skip[rows], int(swaps),
+                    n_blocks(rows.stop - rows.start), idx[rows], x[rows])
     # a fit that lost the identities (an ill-conditioned face) keeps its start
     scale = _scale(V)
     pou = np.abs(x.sum(axis=1) - 1.0)

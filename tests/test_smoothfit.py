@@ -82,6 +82,31 @@ def test_rows_skipped_are_left_alone():
     np.testing.assert_array_equal(fv[skip], value[skip])
 
 
+def test_fit_in_chunks_matches_one_call_and_advances_the_bar():
+    """The fit runs in chunks of rows for the progress bar; rows are independent, so the
+    chunked fit is the whole fit, and the bar counts every row once."""
+    V, P, w, index, value, failed = random_rows(5, 3, 20, 6)
+    P, w = np.tile(P, (500, 1)), np.tile(w, (500, 1))
+    index, value = np.tile(index, (500, 1)), np.tile(value, (500, 1))
+    failed = np.tile(failed, 500)
+
+    class Bar:
+        rows = 0
+
+        def update(self, n):
+            self.rows += n
+
+    bar = Bar()
+    fi, fv = smooth_fit(index, value, w, V, P, skip=failed, progress=bar)
+    assert len(P) > 16384 and bar.rows == len(P)
+    one_chunk = len(P) // 2
+    a = smooth_fit(index[:one_chunk], value[:one_chunk], w[:one_chunk], V, P[:one_chunk],
+                   skip=failed[:one_chunk])
+    np.testing.assert_array_equal(fi[:one_chunk], a[0])
+    np.testing.assert_array_equal(fv[:one_chunk], a[1])
+    np.testing.assert_array_equal(fi[:40], fi[40:80])
+
+
 @pytest.fixture(scope="module")
 def bumpy_mvc():
     v, _ = _bumpy(3)
