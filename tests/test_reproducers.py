@@ -452,7 +452,10 @@ def _wait_for_temporary(folder, proc):
 def test_signals_remove_the_temporary_file(tmp_path, signame):
     import signal
 
-    script = ("import time\nfrom precompute import outfile\n"
+    # the child starts with the signal at its default, as from a terminal: under nohup
+    # (SIGHUP ignored, and inherited so) the toolkit rightly installs no handler
+    script = ("import signal, time\nfrom precompute import outfile\n"
+              f"signal.signal(signal.{signame}, signal.SIG_DFL)\n"
               "outfile.remove_temporaries_on_signals()\n"
               "def slow(fh):\n    fh.write(b'x' * 1000); fh.flush()\n"
               "    while True: time.sleep(0.01)\n"
