@@ -8,10 +8,10 @@ the modules' globals are pointed at the dispatchers (and ``prange`` at numba's),
 compiled code calls compiled code as it always did.
 
 A run whose work is small calls ``serial(True)``: the kernels declared with ``aot=True``
-then run from their ahead-of-time build (a serial kernel, declared without ``parallel``
-and ``nogil``, runs from it whenever it is there: the same code either way), one extension module compiled by
+then run from their ahead-of-time build, one extension module compiled by
 ``python -m precompute.kernelcache`` from the same source without ``parallel`` (numba's
-``pycc``). It loads in a millisecond and needs no numba; the numbers are the same, since
+``pycc``); a serial kernel (declared without ``parallel`` and ``nogil``) runs from it in
+every run, being the same code either way. It loads in a millisecond and needs no numba; the numbers are the same, since
 every kernel computes each point alone, in the same order. Its file is keyed to the
 package's source, numba, numpy, Python and the CPU, and lies where numba's cache does
 (``NUMBA_CACHE_DIR``, else ``__pycache__`` beside the modules when writable, else the user's
