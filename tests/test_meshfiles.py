@@ -10,7 +10,7 @@ import trimesh
 from precompute import io
 from precompute.cagegen import box_cage
 from precompute.errors import InputError
-from cases import DATA_DIR
+from cases import DATA_DIR, ROOT
 
 
 @pytest.fixture
@@ -250,9 +250,11 @@ def test_the_bulk_reader_leaves_the_rest_to_the_line_reader(tmp_path, text):
         _assert_identical(meshfiles.read_mesh(path), lines)
 
 
-@pytest.mark.skipif(DATA_DIR is None, reason="no test data folder given")
-def test_data_objs_read_in_bulk_exactly_as_line_by_line():
-    objs = sorted(DATA_DIR.rglob("*.obj"))
+def test_real_objs_read_in_bulk_exactly_as_line_by_line():
+    """The bundled OBJs, and every OBJ of the test data when it is there."""
+    objs = sorted((ROOT / "assets").rglob("*.obj"))
+    if DATA_DIR is not None:
+        objs += sorted(DATA_DIR.rglob("*.obj"))
     assert objs
     for path in objs:
         fast, lines = _obj_both(path.read_bytes())
