@@ -139,7 +139,8 @@ def build_parser():
                    "precision (by default it is restored with non-negative weights)")
     p.add_argument("--poses", default=None, metavar="POSES",
                    help="keyframes saved by the viewer window (Ctrl+K, .npz or .json): an "
-                   "animation with linear translation keys (Green: morph targets)")
+                   "animation with linear translation keys, the K influences fitted to hold "
+                   "these poses best (Green: morph targets)")
     p.add_argument("--fps", type=float, default=24.0, metavar="N",
                    help="Green: morph-target frames per second of the poses (default 24)")
     p.add_argument("--with-cage", action="store_true",

@@ -33,6 +33,7 @@ from .errors import InputError
 
 __all__ = [
     "DEFAULT_INFLUENCES",
+    "drag_error",
     "ExportReport",
     "export_gltf",
     "group_moves",
@@ -41,6 +42,7 @@ __all__ = [
     "plain_influences",
     "skin_influences",
     "smooth_moves",
+    "vertex_moves",
 ]
 
 DEFAULT_INFLUENCES = 8
@@ -65,6 +67,10 @@ class ExportReport:
         restored by non-negative weights) or "plain" (the top K renormalised)
     rest_error : float, max |LBS at the rest pose - dense| / diagonal
     move_error : dict, {"max", "mean"} |LBS - dense| / diagonal over ``group_moves``
+    drag_error : dict, {"max", "mean"} likewise over single cage vertices dragged by 5 %
+        of the diagonal (``vertex_moves`` without rings)
+    pose_error : float or None, max |LBS - dense| / diagonal at the keyframes given (the
+        influences were fitted to hold them; ``positive`` only)
     unreproduced : (U,) int64, the points whose row no non-negative K-subset reproduces
         (``positive`` only); they keep non-negative weights summing to 1 whose point is
         the nearest their support reaches, so they are not exact under affine motions
@@ -77,6 +83,8 @@ class ExportReport:
     correction: str = ""
     rest_error: float = 0.0
     move_error: dict = field(default_factory=dict)
+    drag_error: dict = field(default_factory=dict)
+    pose_error: float | None = None
     unreproduced: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     frames: int = 0
 
@@ -87,8 +95,14 @@ class ExportReport:
             out.append(f"  skin: {self.influences} influences per point ({self.correction}); "
                        f"vs the dense weights: rest {self.rest_error:.2e}, cage groups moved by 5 % of "
                        f"the diagonal max "
-                       f"{self.move_error['max']:.2e} mean {self.move_error['mean']:.2e} "
-                       "(of the model's diagonal)")
+                       f"{self.move_error['max']:.2e} mean {self.move_error['mean']:.2e}, "
+                       f"single vertices dragged by 5 % max {self.drag_error['max']:.2e} "
+                       f"mean {self.drag_error['mean']:.2e} (of the model's diagonal)")
+            if self.pose_error is not None:
+                fitted = " (the influences are fitted to them)" \
+                    if self.correction == "positive" else ""
+                out.append(f"  the keyframes: max {self.pose_error:.2e} of the model's "
+                           f"diagonal from the dense deformation{fitted}")
             if len(self.unreproduced):
                 shown = ", ".join(str(i) for i in self.unreproduced[:10])
                 more = ", ..." if len(self.unreproduced) > 10 else ""
@@ -133,7 +147,8 @@ def plain_influences(dense: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.ndarray,
-                    k: int, *, positive: bool = True, fit: bool = True, progress=None
+                    k: int, *, positive: bool = True, fit: bool = True,
+                    edits: np.ndarray | None = None, progress=None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The K influences per point a glTF skin stores: non-negative, summing to 1.
 
@@ -155,6 +170,9 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
         support), and swaps support vertices where that lowers the expected error.
     fit : bool, with ``positive``: False keeps the corrected start (no fit), for
         comparison
+    edits : (T, M, dim) float64, optional; with ``fit``, cage displacements the skin is
+        to hold best (the poses it will play, less the rest cage), added to the model of
+        edits it is fitted to (``precompute.smoothfit.deformation_covariance``)
     progress : tqdm-like or None, advanced by the points fitted
 
     Returns
@@ -177,7 +195,7 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
         index, value = plain_influences(dense, k)
         return index, value, np.zeros(len(dense), bool)
     from .correction import correct, spread_support, top_k
-    from .smoothfit import smooth_fit
+    from .smoothfit import deformation_covariance, smooth_fit
 
     V = np.asarray(cage_vertices, np.float64)
     points = np.asarray(points, np.float64)
@@ -190,8 +208,9 @@ def skin_influences(dense: np.ndarray, cage_vertices: np.ndarray, points: np.nda
             dense[missed], V, points[missed], k, positive=True)
     if fit:
         # a row with no exact start keeps the nearest non-negative weights it has
-        index, value = smooth_fit(index, value, dense, V, points, skip=unreproduced,
-                                  progress=progress)
+        covariance = None if edits is None else deformation_covariance(V, edits=edits)
+        index, value = smooth_fit(index, value, dense, V, points, covariance=covariance,
+                                  skip=unreproduced, progress=progress)
     return index, value, unreproduced
 
 
@@ -291,6 +310,53 @@ def smooth_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
     return moves
 
 
+def vertex_moves(cage_vertices: np.ndarray, fraction: float = 0.05,
+                 size: float | None = None, faces: np.ndarray | None = None
+                 ) -> list[np.ndarray]:
+    """Test deformations: one cage vertex dragged, alone or with its ring of neighbours.
+
+    Each vertex (with the vertices it shares a face with, when ``faces`` is given) is
+    moved by ``fraction`` of ``size`` along each axis in turn: the viewer's most common
+    edit, a drag of one picked vertex or of a small selection around it.
+
+    Parameters
+    ----------
+    cage_vertices : (M, dim) float64
+    fraction : float
+    size : float, optional; as in ``group_moves``
+    faces : (F, dim) int, optional; the cage's faces (edges in 2D), for the rings
+
+    Returns
+    -------
+    list of (M, dim) float64 deformed cages, ``M * dim`` of them
+
+    Examples
+    --------
+    >>> square = np.array([[0., 0], [1, 0], [1, 1], [0, 1]])
+    >>> edges = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    >>> moved = vertex_moves(square, 0.5, 1.0, edges)[0]
+    >>> len(vertex_moves(square)), (moved - square)[:, 0].tolist()
+    (8, [0.5, 0.5, 0.0, 0.5])
+    """
+    V = np.asarray(cage_vertices, dtype=np.float64)
+    m, dim = V.shape
+    if size is None:
+        size = float(np.linalg.norm(np.ptp(V, axis=0))) or 1.0
+    group = np.eye(m, dtype=bool)
+    if faces is not None:
+        faces = np.asarray(faces)
+        for a in range(faces.shape[1]):
+            for b in range(faces.shape[1]):
+                group[faces[:, a], faces[:, b]] = True
+    moves = []
+    for i in range(m):
+        for axis in range(dim):
+            moved = V.copy()
+            moved[group[i], axis] += fraction * size
+            moves.append(moved)
+    return moves
+
+
 def influence_error(dense: np.ndarray, index: np.ndarray, value: np.ndarray,
                     points: np.ndarray, cage_vertices: np.ndarray, deformed: np.ndarray,
                     size: float) -> np.ndarray:
@@ -325,6 +391,44 @@ def influence_error(dense: np.ndarray, index: np.ndarray, value: np.ndarray,
     skinned = points + vertex_term(np.asarray(deformed) - cage_vertices, index=index,
                                    value=value)
     return np.linalg.norm(skinned - full, axis=1) / size
+
+
+def drag_error(dense: np.ndarray, index: np.ndarray, value: np.ndarray,
+               fraction: float) -> dict:
+    """``influence_error`` over every single-vertex ``vertex_moves`` edit, in closed form.
+
+    Vertex i moved by ``fraction`` of the size moves a point's skin away from its dense
+    position by ``fraction * |w_i - x_i|`` of the size, whatever the axis, so the largest
+    and mean errors over those ``M * dim`` edits need no deformation. Rows are taken in
+    chunks so that memory stays at one chunk of the dense weights.
+
+    Parameters
+    ----------
+    dense : (N, M) float64
+    index, value : (N, K) the kept influences
+    fraction : float
+
+    Returns
+    -------
+    dict, {"max": float, "mean": float}: the largest error over points and edits, and
+    the mean over points and edits
+
+    Examples
+    --------
+    >>> drag_error(np.array([[0.5, 0.5]]), np.array([[0]]), np.array([[1.0]]), 0.1)
+    {'max': 0.05, 'mean': 0.05}
+    """
+    n, m = dense.shape
+    top, total = 0.0, 0.0
+    for first in range(0, n, 65536):
+        rows = slice(first, min(n, first + 65536))
+        d = np.asarray(dense[rows], np.float64)
+        gap = np.abs(d)  # |w - x| with x = 0 off the support
+        r = np.arange(len(d))[:, None]
+        gap[r, index[rows]] = np.abs(d[r, index[rows]] - value[rows])
+        top = max(top, float(gap.max()))
+        total += float(gap.sum())
+    return {"max": fraction * top, "mean": fraction * total / max(1, n * m)}
 
 
 # ---------------------------------------------------------------------------------------
@@ -642,8 +746,10 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
     else:
         dense = w.dense_vertex_weights()
         k = int(min(influences, w.n_cage))
+        edits = None if poses is None else poses - w.cage_vertices
         index, value, unreproduced = skin_influences(dense, w.cage_vertices, w.points, k,
-                                                     positive=positive, progress=progress)
+                                                     positive=positive, edits=edits,
+                                                     progress=progress)
         report.influences, report.correction = k, "positive" if positive else "plain"
         report.unreproduced = np.flatnonzero(unreproduced)
         rest = influence_error(dense, index, value, points, rest_cage, rest_cage, size)
@@ -652,6 +758,11 @@ def export_gltf(path: str | Path, w, *, faces: np.ndarray | None = None,
             influence_error(dense, index, value, points, rest_cage, cage, size)
             for cage in group_moves(rest_cage, 0.05, size)])
         report.move_error = {"max": float(moved.max()), "mean": float(moved.mean())}
+        report.drag_error = drag_error(dense, index, value, 0.05)
+        if poses is not None:
+            report.pose_error = max(float(influence_error(
+                dense, index, value, points, rest_cage, to_scene(pose), size).max())
+                for pose in poses)
         primitive["attributes"].update(_skin_attributes(asset, index, value, w.n_cage))
         asset.json["meshes"].append({"name": "model", "primitives": [primitive]})
         root = asset.add("nodes", {"name": "cage_root", "children": []})

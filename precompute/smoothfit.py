@@ -11,7 +11,9 @@ three independent parts:
   sharply across any boundary, the exponential covariance ``exp(-r / L)`` with ``L =
   CUT_LENGTH`` of the diagonal; at that length it is nearly ``1 - r / L``, the covariance
   of moving everything on one side of a random plane;
-- an independent move of each vertex, of variance ``WHITE``.
+- an independent move of each vertex, of variance ``WHITE``;
+- where the edits to come are known (an export's poses), those edits themselves, weighted
+  by ``EDIT_WEIGHT``, so the skin holds them best.
 
 Distances ``r`` are measured in the cage's bounding box scaled to a unit cube (lengths are
 fractions of its diagonal): an edit of a long part is as smooth along it, for its length,
@@ -42,18 +44,24 @@ from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
 from .progress import iter_chunks
 
-__all__ = ["CUT_LENGTH", "SMOOTH_LENGTH", "SWAPS", "WHITE", "deformation_covariance",
-           "smooth_fit"]
+__all__ = ["CUT_LENGTH", "EDIT_WEIGHT", "SMOOTH_LENGTH", "SWAPS", "WHITE",
+           "deformation_covariance", "smooth_fit"]
 
 SMOOTH_LENGTH = 0.15  # the smooth edits' length, as a fraction of the (unit box's) diagonal
 CUT_LENGTH = 2.0  # the moved regions' length, likewise
 WHITE = 1e-3  # the independent moves' variance (each of the other two parts has 1)
 SWAPS = 8  # support swaps tried per row
+# Known edits' weight against the model's parts (each of variance 1). At 10, with K = 8 on
+# the giraffe and on bumpy-41k, a bend, one group move or all eighteen group moves given as
+# edits were held 3.4 to 10 times better than without them, while the edits not given got
+# 0 to 60 % worse; at 1 the edits given gain less and the others lose as much.
+EDIT_WEIGHT = 10.0
 
 
-def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, white=WHITE):
-    """``C`` of the model of cage edits: smooth edits, regions moved together and
-    independent moves of each vertex.
+def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, white=WHITE,
+                           edits=None, edit_weight=EDIT_WEIGHT):
+    """``C`` of the model of cage edits: smooth edits, regions moved together,
+    independent moves of each vertex and, where given, the edits to come.
 
     Parameters
     ----------
@@ -62,6 +70,9 @@ def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, 
         the cage's bounding box scaled to a unit cube, where distances are measured
         (0: leave that part out)
     white : float, the variance of each vertex's independent move
+    edits : (T, M, d) float64, optional; cage displacements to hold best (poses less the
+        rest cage), scaled together so that the largest vertex move is 1
+    edit_weight : float, their weight
 
     Returns
     -------
@@ -76,6 +87,12 @@ def deformation_covariance(cage_vertices, smooth=SMOOTH_LENGTH, cut=CUT_LENGTH, 
         C += np.exp(-0.5 * (d / smooth) ** 2)
     if cut > 0:
         C += np.exp(-d / cut)
+    if edits is not None:
+        E = np.asarray(edits, np.float64).reshape(-1, len(V), V.shape[1])
+        top = float(np.abs(E).max(initial=0.0))
+        if top > 0:
+            E = E / top
+            C += edit_weight * np.einsum("tia,tja->ij", E, E)
     return C
 
 

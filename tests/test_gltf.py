@@ -15,7 +15,8 @@ from precompute.bind import bind
 from precompute.cli import main
 from precompute.deform import deform
 from precompute.errors import InputError
-from precompute.gltf import export_gltf, group_moves, image_plane, plain_influences, smooth_moves
+from precompute.gltf import (drag_error, export_gltf, group_moves, image_plane, influence_error,
+                             plain_influences, skin_influences, smooth_moves, vertex_moves)
 from precompute.io import Cage, load_weights, save_weights
 
 NODE_MODULES = ROOT / ".venv" / "node" / "node_modules"
@@ -88,6 +89,26 @@ def test_rest_pose_is_exact_and_animation_matches_the_dense_weights(small, tmp_p
     assert sorted(root["children"]) == sorted(skin["joints"]) and "translation" not in root
     np.testing.assert_allclose([g.json["nodes"][j]["translation"] for j in skin["joints"]],
                                small.cage_vertices, atol=1e-12)
+
+
+def test_a_skin_with_poses_is_fitted_to_hold_them(small, tmp_path):
+    """Eight influences of twelve: the keyframes' error, read back from the file, falls
+    well below what the same fit without the poses gives them (at four of twelve the
+    identities leave the weights no freedom, only the support)."""
+    path = tmp_path / "rig.glb"
+    times, poses = _poses(small.cage_vertices)
+    report = export_gltf(path, small, influences=8, times=times, poses=poses)
+    g = Gltf(path)
+    size = _diag(small.points)
+    read = max(float(np.linalg.norm(g.skinned_positions("model", t) - deform(small, pose),
+                                    axis=1).max()) / size for t, pose in zip(times, poses))
+    assert report.pose_error == pytest.approx(read, rel=1e-3, abs=1e-6)
+    dense = small.dense_vertex_weights()
+    index, value, _ = skin_influences(dense, small.cage_vertices, small.points, 8)
+    unfitted = max(influence_error(dense, index, value, small.points, small.cage_vertices,
+                                   pose, size).max() for pose in poses)
+    assert read < 0.5 * unfitted
+    assert any("keyframes" in line and "fitted" in line for line in report.lines())
 
 
 @pytest.mark.parametrize("k", [1, 4, 5, 8])
@@ -302,3 +323,32 @@ def test_smooth_moves_are_bounded_non_affine_edits():
         # what no affine map of the rest cage reaches
         residual = moved - X @ np.linalg.lstsq(X, moved, rcond=None)[0]
         assert np.abs(residual).max() > 1e-3 * size
+
+
+def test_vertex_moves_drag_one_vertex_or_its_ring():
+    mesh = trimesh.creation.icosahedron()
+    V, F = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    size = _diag(V)
+    single = vertex_moves(V, 0.05, size)
+    rings = vertex_moves(V, 0.05, size, F)
+    assert len(single) == len(rings) == 3 * len(V)
+    for i in range(len(V)):
+        for axis in range(3):
+            step = single[3 * i + axis] - V
+            assert np.count_nonzero(step) == 1 and step[i, axis] == pytest.approx(0.05 * size)
+            moved = np.flatnonzero(np.abs(rings[3 * i + axis] - V).sum(axis=1))
+            # an icosahedron vertex and its five neighbours
+            assert i in moved and len(moved) == 6
+            assert np.isin(moved, F[(F == i).any(axis=1)]).all()
+
+
+def test_drag_error_is_the_error_of_every_single_vertex_move(small):
+    dense = small.dense_vertex_weights()
+    index, value, _ = skin_influences(dense, small.cage_vertices, small.points, 4)
+    size = _diag(small.points)
+    errors = [influence_error(dense, index, value, small.points, small.cage_vertices, moved,
+                              size)
+              for moved in vertex_moves(small.cage_vertices, 0.05, size)]
+    drag = drag_error(dense, index, value, 0.05)
+    assert drag["max"] == pytest.approx(max(e.max() for e in errors), rel=1e-9)
+    assert drag["mean"] == pytest.approx(np.mean([e.mean() for e in errors]), rel=1e-9)
