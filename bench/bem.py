@@ -12,7 +12,7 @@ Sections:
   walk-on-spheres (``precompute.wos``) at 48 of the points, with time and peak memory.
 - ``horse``: the horse-sized case: the giraffe of the shared data subdivided twice
   (``trimesh.remesh.subdivide``, same surface) cut to its first 48,000 vertices, in its
-  108-face cage; bem at R = 1, 2 and the grid at 64, against walk-on-spheres at the 24
+  108-face cage; bem at R = 1, 2, 3 and the grid at 64, against walk-on-spheres at the 24
   points nearest to the cage and 24 random ones.
 - ``pairs``: every shared model/cage pair at the default refinement and at grid 64, with
   walk-on-spheres at the 8 points nearest to the cage and 8 random ones.
@@ -283,7 +283,7 @@ def main(argv=None):
                 cases = [("sphere", solves, idx, ("grid", 128))]
             elif section == "horse":
                 P, V, F = load_case("horse", data)
-                cases = [("horse", [("bem", 1), ("bem", 2), ("grid", 64)],
+                cases = [("horse", [("bem", 1), ("bem", 2), ("bem", 3), ("grid", 64)],
                           sample_points(P, V, F, 24, 24), None)]
             else:
                 from precompute.harmonic import DEFAULT_GRID

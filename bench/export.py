@@ -9,7 +9,7 @@ of unity and linear precision restored by the nearest non-negative weights on th
 support; ``fitted``: the same identities, non-negative, fitted to a model of cage edits by
 ``precompute.smoothfit``, what the export writes; ``posed``, at K = 8: fitted as an export
 with ``--poses`` does, to the model and to the animation's edits, a bend and one group
-move, whose error is reported as ``poses``) the skinned deformation
+move, whose error every K = 8 row reports as ``poses``) the skinned deformation
 p + sum_K w_k (v'_k - v_k) is compared with the dense one, sum_M w_i v'_i, over four
 families of test edits, each moving vertices by at most 5 % of the model's bounding-box
 diagonal:
@@ -96,10 +96,11 @@ def pose_edits(cage, size):
 
 def measure(points, cage, dense, k, choice):
     size = float(np.linalg.norm(np.ptp(points, axis=0)))
-    edits = pose_edits(cage, size) if choice == "posed" else None
+    edits = pose_edits(cage, size) if k == 8 else None
     start = time.perf_counter()
-    index, value, unreproduced = skin_influences(dense, cage.vertices, points, k,
-                                                 edits=edits, **CHOICES[choice])
+    index, value, unreproduced = skin_influences(
+        dense, cage.vertices, points, k, edits=edits if choice == "posed" else None,
+        **CHOICES[choice])
     elapsed = time.perf_counter() - start
     row = {"choose_s": elapsed, "unreproduced": int(unreproduced.sum()),
            "unreproduced_first": np.flatnonzero(unreproduced)[:10].tolist()}

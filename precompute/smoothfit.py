@@ -51,10 +51,12 @@ SMOOTH_LENGTH = 0.15  # the smooth edits' length, as a fraction of the (unit box
 CUT_LENGTH = 2.0  # the moved regions' length, likewise
 WHITE = 1e-3  # the independent moves' variance (each of the other two parts has 1)
 SWAPS = 8  # support swaps tried per row
-# Known edits' weight against the model's parts (each of variance 1). At 10, with K = 8 on
-# the giraffe and on bumpy-41k, a bend, one group move or all eighteen group moves given as
-# edits were held 3.4 to 10 times better than without them, while the edits not given got
-# 0 to 60 % worse; at 1 the edits given gain less and the others lose as much.
+# Known edits' weight against the model's parts (each of variance 1). At 10, in
+# bench/export.py at K = 8, an animation's two edits were held 2.3 to 8.2 times better than
+# without them, while the worst points of the other edit families moved by -14 % to +51 %;
+# at 1 (giraffe and bumpy-41k, a bend, one or eighteen group moves given) the edits given
+# were held 1.3 to 3 times less well and the others lost up to a quarter less; at 100
+# the others lost more.
 EDIT_WEIGHT = 10.0
 
 
