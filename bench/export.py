@@ -1,6 +1,6 @@
 """What K influences per point cost a glTF skin, against the dense weights.
 
-    python bench/export.py                 # the procedural cases, and the real ones if the data is there
+    python bench/export.py                 # the procedural cases, and the real ones
     python bench/export.py --json out.json
 
 For each case and method the dense float64 weights are computed once; then for each K and
@@ -31,10 +31,10 @@ Cases:
   48);
 - ``bumpy-41k-fitted``: the same model in the 52-vertex cage ``cage --kind voxel
   --faces 100`` builds around it (diagonal 1.14x; grid 48);
-- ``giraffe``: the test data's giraffe (8,363 vertices, 57-vertex cage, harmonic grid 64),
-  and ``horse``: it subdivided twice and cut to its first 48,000 vertices, the
-  horse-sized case of ``bench/bem.py``, when ``../shared/data`` (or ``$CAGEDEFORM_DATA``)
-  holds them.
+- ``giraffe``: the test data's giraffe (8,363 vertices, 57-vertex cage, 56 once welded;
+  harmonic grid 64), and ``horse``: it subdivided twice and cut to its first 48,000
+  vertices, the horse-sized case of ``bench/bem.py``; these two when ``../shared/data`` (or
+  ``$CAGEDEFORM_DATA``) holds the giraffe.
 """
 import argparse
 import json

@@ -16,7 +16,7 @@ in a temporary folder:
   points spread evenly on a sphere of radius 1.3), MVC: the whole command over its coordinate
   time (from the file's ``meta.timings``); with ``--data`` (default ``../shared/data`` when
   it exists) also the giraffe of that folder subdivided twice and cut to its first 48,000
-  vertices, in its 57-vertex cage, MVC and Green;
+  vertices, in its 57-vertex cage (56 once welded), MVC and Green;
 - 164k x 1,280: the 163,842 vertices of an icosphere in a 642-vertex, 1,280-face icosphere
   cage (radius 1.3), MVC: the whole command's point-face pairs per second against a naive
   compiled loop (the paper's per-face evaluation, parallel over points, timed on the first

@@ -93,8 +93,8 @@ class ExportReport:
         out = []
         if self.kind == "skin":
             out.append(f"  skin: {self.influences} influences per point ({self.correction}); "
-                       f"vs the dense weights: rest {self.rest_error:.2e}, cage groups moved by 5 % of "
-                       f"the diagonal max "
+                       f"vs the dense weights: rest {self.rest_error:.2e}, cage groups moved "
+                       f"by 5 % of the diagonal max "
                        f"{self.move_error['max']:.2e} mean {self.move_error['mean']:.2e}, "
                        f"single vertices dragged by 5 % max {self.drag_error['max']:.2e} "
                        f"mean {self.drag_error['mean']:.2e} (of the model's diagonal)")
