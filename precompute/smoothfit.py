@@ -29,12 +29,13 @@ moved together move the point as the dense weights do.
 
 The support starts from one given (with non-negative weights that satisfy the
 constraints) and is improved by swaps: the vertex outside it whose reduced cost (the
-objective's gradient less the constraints' multipliers) falls most steeply joins, each
-member in turn is tried for leaving, and the best of those is kept where it lowers the
-objective. Each fit is a primal active-set solve of a K-variable quadratic programme with
-d + 1 equality constraints, from the nearest non-negative weights as a feasible start. One
+objective's gradient less the constraints' multipliers) falls most steeply joins, each of
+the ``LEAVE_TRIES`` lightest members in turn is tried for leaving, and the best of those is
+kept where it lowers the objective. Each fit is a primal active-set solve of a K-variable
+quadratic programme with d + 1 equality constraints, from the nearest non-negative weights
+as a feasible start. One
 compiled pass in parallel over rows: O(M^2) per row for ``C w``, then per swap O(M K) for
-the reduced costs and K fits of O(K^3) per active-set step.
+the reduced costs and min(K, ``LEAVE_TRIES``) fits of O(K^3) per active-set step.
 """
 import numpy as np
 
@@ -44,13 +45,18 @@ from .jit import njit, prange
 from .numerics import JIT, block_range, n_blocks
 from .progress import iter_chunks
 
-__all__ = ["CUT_LENGTH", "EDIT_WEIGHT", "SMOOTH_LENGTH", "SWAPS", "WHITE",
+__all__ = ["CUT_LENGTH", "EDIT_WEIGHT", "LEAVE_TRIES", "SMOOTH_LENGTH", "SWAPS", "WHITE",
            "deformation_covariance", "smooth_fit"]
 
 SMOOTH_LENGTH = 0.15  # the smooth edits' length, as a fraction of the (unit box's) diagonal
 CUT_LENGTH = 2.0  # the moved regions' length, likewise
 WHITE = 1e-3  # the independent moves' variance (each of the other two parts has 1)
 SWAPS = 8  # support swaps tried per row
+# Members tried for leaving per swap, the lightest first. At K = 16, on three of
+# bench/export.py's cases, trying the 8 lightest instead of all 16 cut the fit's time 1.9 to
+# 2.7 times, kept the mean objective within 0.11 % and no edit family's worst point got
+# worse; trying 4 made some worst points up to 24 % worse.
+LEAVE_TRIES = 8
 # Known edits' weight against the model's parts (each of variance 1). At 10, in
 # bench/export.py at K = 8, an animation's two edits were held 2.3 to 8.2 times better than
 # without them, while the worst points of the other edit families moved by -14 % to +51 %;
@@ -251,11 +257,11 @@ def _solve_on(C, Cw, w, V, P, row, scale, idx, nv, x, scr):
 
 
 @njit(**JIT)
-def _fit_row(w, C, V, P, row, scale, k, swaps, idx, x, scr):
+def _fit_row(w, C, V, P, row, scale, k, swaps, tries, idx, x, scr):
     """Fit row ``row`` (dense weights ``w`` (M,)) on its support ``idx`` (k,), then try
     ``swaps`` swaps of the support; ``idx`` and ``x`` (k,) become the best found (left as
     they are where no fit is feasible)."""
-    Cw, idx2, x2, idxp, idx3, inner = scr
+    Cw, idx2, x2, idxp, idx3, order, inner = scr
     lam = inner[6]
     m = C.shape[0]
     nc = V.shape[1] + 1
@@ -302,7 +308,18 @@ def _fit_row(w, C, V, P, row, scale, k, swaps, idx, x, scr):
         idxp[k] = pick
         found = False
         value = best
-        for out in range(k):
+        # leaving candidates: the members with the smallest weights (the new vertex has
+        # none yet, so it is never one), at most ``tries`` of them
+        for i in range(k):
+            order[i] = i
+        for i in range(min(tries, k)):
+            low = i
+            for j in range(i + 1, k):
+                if x[order[j]] < x[order[low]]:
+                    low = j
+            order[i], order[low] = order[low], order[i]
+        for c in range(min(tries, k)):
+            out = order[c]
             m2 = 0
             for i in range(k + 1):
                 if i != out:
@@ -334,11 +351,11 @@ def _fit_scratch(m, k):
               (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4, np.int64),
                np.empty(4, np.int64), np.empty(4), np.empty(n))))
     return (np.empty(m), np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64),
-            np.empty(n, np.int64), inner)
+            np.empty(n, np.int64), np.empty(n, np.int64), inner)
 
 
 @njit(parallel=True, **JIT)
-def _fit_kernel(dense, C, V, P, scale, skip, swaps, blocks, idx, x):
+def _fit_kernel(dense, C, V, P, scale, skip, swaps, tries, blocks, idx, x):
     n, k = idx.shape
     m = C.shape[0]
     for blk in prange(blocks):
@@ -346,11 +363,12 @@ def _fit_kernel(dense, C, V, P, scale, skip, swaps, blocks, idx, x):
         first, last = block_range(blk, blocks, n)
         for row in range(first, last):
             if not skip[row]:
-                _fit_row(dense[row], C, V, P, row, scale, k, swaps, idx[row], x[row], scr)
+                _fit_row(dense[row], C, V, P, row, scale, k, swaps, tries, idx[row], x[row],
+                         scr)
 
 
 def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, swaps=SWAPS,
-               skip=None, progress=None):
+               tries=LEAVE_TRIES, skip=None, progress=None):
     """Refit K weights per row to the dense ones under the model of cage edits ``C``.
 
     Parameters
@@ -363,6 +381,7 @@ def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, s
     points : (N, d) float64
     covariance : (M, M) float64, optional; ``C`` (default ``deformation_covariance``)
     swaps : int, support swaps tried per row (0: keep the supports given)
+    tries : int, members tried for leaving per swap, the lightest first
     skip : (N,) bool, optional; rows left as they are (those whose start is not feasible)
     progress : tqdm-like or None, advanced by the rows fitted (``precompute.progress``)
 
@@ -383,7 +402,7 @@ def smooth_fit(index, value, dense, cage_vertices, points, *, covariance=None, s
     skip = np.zeros(n, bool) if skip is None else np.ascontiguousarray(skip, np.bool_)
     # in chunks of rows, so that a bar can follow a fit of many points
     for rows in iter_chunks(n, progress=progress):
-        _fit_kernel(dense[rows], C, V, P[rows], _scale(V), skip[rows], int(swaps),
+        _fit_kernel(dense[rows], C, V, P[rows], _scale(V), skip[rows], int(swaps), int(tries),
                     n_blocks(rows.stop - rows.start), idx[rows], x[rows])
     # a fit that lost the identities (an ill-conditioned face) keeps its start
     scale = _scale(V)
