@@ -88,7 +88,6 @@ def test_the_ahead_of_time_build_gives_the_same_numbers_without_numba(tmp_path):
     """A fresh cache: the JIT compiles the winding-number kernel and the polygon sweep,
     the build compiles their serial entries; a new process runs the sweep (a serial kernel)
     without loading numba, and in serial mode the winding number too."""
-    pytest.importorskip("setuptools")  # numba.pycc needs it (and a C compiler)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     files = [str(tmp_path / n) for n in ("w.npy", "p.npy", "v.npy", "f.npy")]
     subprocess.run([sys.executable, "-c", BUILD, *files], cwd=ROOT, env=env, check=True,
