@@ -42,6 +42,7 @@ def read_arrays(path, keys, hint):
     -------
     dict {key: ndarray}
     """
+    # zipfile raises NotImplementedError for a compression method it has no decoder for
     try:
         archive = zipfile.ZipFile(path)
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError):
