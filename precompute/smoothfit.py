@@ -33,9 +33,9 @@ objective's gradient less the constraints' multipliers) falls most steeply joins
 the ``LEAVE_TRIES`` lightest members in turn is tried for leaving, and the best of those is
 kept where it lowers the objective. Each fit is a primal active-set solve of a K-variable
 quadratic programme with d + 1 equality constraints, from the nearest non-negative weights
-as a feasible start. One
-compiled pass in parallel over rows: O(M^2) per row for ``C w``, then per swap O(M K) for
-the reduced costs and min(K, ``LEAVE_TRIES``) fits of O(K^3) per active-set step.
+as a feasible start. One compiled pass in parallel over rows: O(M^2) per row for ``C w``,
+then per swap O(M K) for the reduced costs and min(K, ``LEAVE_TRIES``) fits of O(K^3) per
+active-set step.
 """
 import numpy as np
 
@@ -308,8 +308,8 @@ def _fit_row(w, C, V, P, row, scale, k, swaps, tries, idx, x, scr):
         idxp[k] = pick
         found = False
         value = best
-        # leaving candidates: the members with the smallest weights (the new vertex has
-        # none yet, so it is never one), at most ``tries`` of them
+        # leaving candidates: at most ``tries`` members, the lightest first (the joining
+        # vertex, idxp[k], is not among them)
         for i in range(k):
             order[i] = i
         for i in range(min(tries, k)):
